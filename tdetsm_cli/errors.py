@@ -1,0 +1,26 @@
+"""Small named exceptions.  The library raises them; the CLI turns each into one line."""
+
+
+class TdetsmError(Exception):
+    """Base of every error tdetsm raises on purpose."""
+
+
+class UserInputError(TdetsmError):
+    """Bad input from a user: a file, a field or an option.  The CLI exits with status 2."""
+
+
+class ScenarioError(UserInputError):
+    """A scenario file (or an override of it) that is not valid."""
+
+
+class RobotError(UserInputError):
+    """A robot that cannot be found or loaded."""
+
+
+class SimulationDiverged(TdetsmError):
+    """A run that left the physical range: non-finite state or runaway tracking error."""
+
+    def __init__(self, message: str, *, t: float, joint: int | None):
+        super().__init__(message)
+        self.t = t
+        self.joint = joint

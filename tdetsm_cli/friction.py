@@ -1,0 +1,191 @@
+"""Joint friction: viscous, Coulomb, and stiction with a Stribeck curve (stick-slip).
+
+Friction enters the velocity step of the plant as an impulse, solved implicitly and
+set-valued (Moreau-Jean time stepping).  Over one plant step h:
+
+    M(q) (v_next - v_free) = p,        v_free = v + h * aba(q, v, tau - tau_d)
+
+and for each joint i, with the dry-friction level F_i,
+
+    sliding:  p_i = -h B_i v_next_i - h F_i sgn(v_next_i)          (v_next_i != 0)
+    stuck:    v_next_i = 0,  |p_i| <= h F_i                         (p_i is whatever holds it)
+
+The level is the static (breakaway) torque F_s for a joint that was at rest, or whose velocity
+passes through zero in this step, and the Stribeck curve for a joint that keeps sliding in
+the direction it had (evaluated at the step's initial speed):
+
+    F(v) = F_c + (F_s - F_c) exp(-(v / v_s)^2)
+
+The friction impulse never points along v_next, so it never adds kinetic energy
+(KE_next - KE_free = p . v_next - p^T M^-1 p / 2 <= 0).  Joints couple through M; the problem
+is solved exactly by an active-set iteration over the joint modes (stuck, sliding + or -),
+warm-started from the previous step's modes: given the modes, the sliding velocities solve
+one small linear system; a sliding joint whose velocity comes out with the wrong sign sticks,
+a stuck joint whose holding impulse exceeds h F_s breaks away.  A stuck joint's velocity is
+exactly zero, so its position does not move by a single bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class JointFriction:
+    """Per-joint friction parameters, SI units, each an (n,) array.
+
+    viscous : B, N m s/rad.
+    coulomb : F_c, kinetic (sliding) level, N m.
+    static : F_s >= F_c, breakaway level, N m.
+    stribeck_velocity : v_s > 0, rad/s: how fast the level falls from F_s to F_c.
+    """
+
+    viscous: np.ndarray
+    coulomb: np.ndarray
+    static: np.ndarray
+    stribeck_velocity: np.ndarray
+
+    @classmethod
+    def none(cls, n: int) -> "JointFriction":
+        z = np.zeros(n)
+        return cls(z, z.copy(), z.copy(), np.ones(n))
+
+    def sliding_level(self, v: np.ndarray) -> np.ndarray:
+        """Dry-friction level of a sliding joint at speed v (Stribeck curve), N m."""
+        x = np.asarray(v) / self.stribeck_velocity
+        return self.coulomb + (self.static - self.coulomb) * np.exp(-x * x)
+
+    def torque(self, v: np.ndarray) -> np.ndarray:
+        """Friction torque F(q, qdot) of eq. (1) at a nonzero velocity (opposes motion), N m."""
+        v = np.asarray(v)
+        return self.viscous * v + self.sliding_level(v) * np.sign(v)
+
+
+ACTIVE_SET_MAX_ITER = 50
+
+
+class FrictionSolveError(RuntimeError):
+    """The active-set iteration found no consistent set of joint modes."""
+
+
+class FrictionSolver:
+    """The set-valued friction impulse of one plant step, for fixed parameters.
+
+    Works on plain Python floats: for the handful of joints of an arm this is several times
+    faster than small numpy arrays.  ``solve`` is the whole algorithm of the module docstring.
+    """
+
+    def __init__(self, friction: JointFriction, h: float):
+        self.friction = friction
+        self.h = h
+        self.n = friction.viscous.shape[0]
+        self.hB = (h * friction.viscous).tolist()
+        self.hFs = (h * friction.static).tolist()
+        self.hFc = (h * friction.coulomb).tolist()
+        self.hdF = (h * (friction.static - friction.coulomb)).tolist()
+        self.inv_vs = (1.0 / friction.stribeck_velocity).tolist()
+
+    def solve(self, v: list, v_free: list, M: list, stuck: list) -> tuple[list, list, list]:
+        """One step's friction.
+
+        Parameters (plain lists)
+        ----------
+        v : (n,) velocity at the start of the step, rad/s (sets the Stribeck level).
+        v_free : (n,) velocity at the end of the step without friction, rad/s.
+        M : (n, n) joint-space inertia M(q), kg m^2; only the upper triangle is read.
+        stuck : (n,) bool, joints at rest after the previous step.
+
+        Returns
+        -------
+        v_next : (n,) end-of-step velocity, exactly 0.0 on stuck joints.
+        p_dry, p_visc : (n,) dry-friction and viscous impulses on the joints, N m s.
+        """
+        n = self.n
+        hB, hFs = self.hB, self.hFs
+        rng = range(n)
+        Ms = [[M[i][j] if i <= j else M[j][i] for j in rng] for i in rng]
+        Mvf = [_dot(row, v_free) for row in Ms]
+        h_slide = [0.0] * n
+        for i in range(n):
+            x = v[i] * self.inv_vs[i]
+            h_slide[i] = self.hFc[i] + self.hdF[i] * math.exp(-x * x) if self.hdF[i] else self.hFc[i]
+        # Modes: 0 stuck, +1 / -1 sliding that way.  Warm start from the last step.
+        mode = [0.0 if stuck[i] else (1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0))
+                for i in range(n)]
+        for iteration in range(ACTIVE_SET_MAX_ITER):
+            S = [i for i in range(n) if mode[i] != 0.0]
+            v_next = [0.0] * n
+            if S:
+                # A joint that keeps sliding the way it went feels the Stribeck level; one
+                # that breaks away or reverses (passes through zero) the breakaway level.
+                rhs = [Mvf[i] - mode[i] * (h_slide[i] if (not stuck[i] and mode[i] * v[i] > 0.0)
+                                          else hFs[i]) for i in S]
+                A = [[Ms[i][j] + (hB[i] if i == j else 0.0) for j in S] for i in S]
+                for i, x in zip(S, _solve_spd(A, rhs)):
+                    v_next[i] = x
+            p = [_dot(Ms[i], v_next) - Mvf[i] for i in rng]
+            worst, worst_i, wrong = 0.0, -1, False
+            for i in range(n):
+                if mode[i] != 0.0:
+                    bad = v_next[i] * mode[i] <= 0.0  # slid the wrong way: it sticks
+                    excess = abs(v_next[i]) * Ms[i][i] + hFs[i]
+                else:
+                    bad = abs(p[i]) > hFs[i]  # holding needs more than breakaway: it slips
+                    excess = abs(p[i]) - hFs[i]
+                if bad:
+                    if iteration < 2 * n + 4:
+                        # Change every inconsistent joint at once (fast, the usual case) ...
+                        mode[i] = 0.0 if mode[i] != 0.0 else (-1.0 if p[i] > 0.0 else 1.0)
+                        wrong = True
+                    elif excess > worst:
+                        worst, worst_i = excess, i
+            if iteration >= 2 * n + 4 and worst_i >= 0:
+                # ... and, should that cycle, only the most inconsistent one.
+                i = worst_i
+                mode[i] = 0.0 if mode[i] != 0.0 else (-1.0 if p[i] > 0.0 else 1.0)
+                wrong = True
+            if not wrong:
+                p_visc = [-hB[i] * v_next[i] for i in range(n)]
+                p_dry = [p[i] - p_visc[i] for i in range(n)]
+                return v_next, p_dry, p_visc
+        raise FrictionSolveError("the friction impulse found no consistent stick/slip modes")
+
+
+def _dot(a: list, b: list) -> float:
+    acc = 0.0
+    for x, y in zip(a, b):
+        acc += x * y
+    return acc
+
+
+def _solve_spd(A: list, b: list) -> list:
+    """Solve A x = b for a small symmetric positive-definite A (Cholesky), plain floats."""
+    m = len(b)
+    if m == 1:
+        return [b[0] / A[0][0]]
+    if m == 2:
+        (a, c), (_, d) = A
+        det = a * d - c * c
+        return [(d * b[0] - c * b[1]) / det, (a * b[1] - c * b[0]) / det]
+    Lc = [[0.0] * m for _ in range(m)]
+    for i in range(m):
+        for j in range(i + 1):
+            acc = A[i][j] - sum(Lc[i][k] * Lc[j][k] for k in range(j))
+            Lc[i][j] = math.sqrt(acc) if i == j else acc / Lc[j][j]
+    z = [0.0] * m
+    for i in range(m):
+        z[i] = (b[i] - sum(Lc[i][k] * z[k] for k in range(i))) / Lc[i][i]
+    x = [0.0] * m
+    for i in reversed(range(m)):
+        x[i] = (z[i] - sum(Lc[k][i] * x[k] for k in range(i + 1, m))) / Lc[i][i]
+    return x
+
+
+def friction_impulse(friction: JointFriction, v: np.ndarray, v_free: np.ndarray, M: np.ndarray,
+                     h: float, stuck: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Array form of ``FrictionSolver(friction, h).solve`` (for tests and scripts)."""
+    out = FrictionSolver(friction, h).solve(v.tolist(), v_free.tolist(), M.tolist(), stuck.tolist())
+    return tuple(np.array(x) for x in out)

@@ -1,0 +1,101 @@
+"""Metrics: RMS and max tracking errors in the report's unit, and the comparison table.
+
+Everything here returns plain dicts and lists, the shape ``--json`` prints:
+
+    {"scenario": ..., "unit": ..., "columns": [...],
+     "rows": [{"controller": ..., "rms": [...], "max": [...], ...}, ...], ...}
+
+Errors are the true joint errors q_d - q at the control instants.  ``rms`` counts the whole
+trajectory (t >= 0; a start-up hold before t = 0 is not counted), ``rms_after_startup``
+counts t >= the scenario's ``report.settle_time``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .errors import SimulationDiverged
+from .scenarios import UNIT_LABELS, UNITS, Scenario
+from .simulation import SimulationResult
+
+ERROR_DEFINITION = "true joint error q_d - q at the control instants (plant position, not the measurement)"
+
+
+def _scaled(values, scale: float) -> list[float]:
+    return [float(x) * scale for x in values]
+
+
+def result_row(result: SimulationResult, unit: str) -> dict:
+    """One controller's figures, errors in ``unit``."""
+    k = UNITS[unit]
+    return {
+        "controller": result.controller,
+        "status": "ok",
+        "rms": _scaled(result.rms(), k),
+        "rms_after_startup": _scaled(result.rms(result.settle_time), k),
+        "max": _scaled(result.max_error(), k),
+        "tau_rms": _scaled(result.tau_rms(), 1.0),
+        "saturation_count": [int(x) for x in result.saturation_count()],
+        "wall_time": result.wall_time,
+    }
+
+
+def diverged_row(name: str, exc: SimulationDiverged) -> dict:
+    return {"controller": name, "status": "diverged", "message": str(exc), "t": exc.t,
+            "rms": None, "rms_after_startup": None, "max": None}
+
+
+def report(scenario: Scenario, outcomes: dict[str, SimulationResult | SimulationDiverged]) -> dict:
+    """The comparison of ``outcomes`` (controller name -> result or divergence)."""
+    unit = scenario.unit
+    rows = [result_row(o, unit) if isinstance(o, SimulationResult) else diverged_row(name, o)
+            for name, o in outcomes.items()]
+    paper_rms = scenario.paper.get("rms", {})
+    ref = next((r for r in rows if r["controller"] == scenario.proposed and r["rms"]), None)
+    paper_ref = paper_rms.get(scenario.proposed)
+    for row in rows:
+        name = row["controller"]
+        row["label"] = controller_label(name)
+        row["ratio"] = _ratio(row["rms"], ref["rms"] if ref else None)
+        row["paper_rms"] = paper_rms.get(name)
+        row["paper_ratio"] = _ratio(row["paper_rms"], paper_ref)
+    out = {
+        "scenario": scenario.name,
+        "unit": UNIT_LABELS[unit],
+        "columns": list(scenario.robot.joint_names),
+        "rows": rows,
+        "proposed": scenario.proposed,
+        "settle_time": scenario.settle_time,
+        "error": ERROR_DEFINITION,
+        "seed": scenario.seed,
+    }
+    order = scenario.paper.get("order")
+    if order:
+        out["paper_order"] = order
+        out["order_reproduced"] = order_reproduced(rows, order)
+    return out
+
+
+def _ratio(values, ref) -> list[float] | None:
+    if not values or not ref:
+        return None
+    return [a / b if b else math.inf for a, b in zip(values, ref)]
+
+
+def order_reproduced(rows: list[dict], order: list[str]) -> bool | None:
+    """True when, on every column, the RMS falls strictly in the paper's order (largest first)."""
+    by_name = {r["controller"]: r["rms"] for r in rows}
+    if any(by_name.get(name) is None for name in order):
+        return None
+    ncol = len(by_name[order[0]])
+    return all(by_name[a][j] > by_name[b][j] for a, b in zip(order, order[1:]) for j in range(ncol))
+
+
+def controller_label(name: str) -> str:
+    return {
+        "hsia": "Hsia (31)",
+        "jin": "Jin (32)",
+        "smc": "sliding mode (33)",
+        "tsm": "proposed TDE+TSM (13)",
+        "tsm-lpf": "proposed + LPF (35)",
+    }.get(name, name)

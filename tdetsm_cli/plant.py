@@ -1,0 +1,104 @@
+"""The plant: Pinocchio rigid-body dynamics with the friction and disturbance layers.
+
+One plant step of length h (the step divides the control period; the torque is held over
+the period, a zero-order hold):
+
+    v_free = v + h * aba(q, v, tau - tau_d(t, q, v))       rigid body, armature included
+    M(q) (v_next - v_free) = p                              friction impulse, set-valued
+    q_next = q + h * v_next                                 (friction.py)
+
+a semi-implicit (symplectic) Euler step with implicit friction: first order in h, stuck
+joints exactly at rest, friction never adding energy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .disturbance import Disturbance
+from .friction import FrictionSolver, JointFriction
+from .robots import Robot
+
+
+def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """Joint-space inertia M(q), symmetric (crba fills only the upper triangle)."""
+    M = pin.crba(model, data, q)
+    return np.triu(M) + np.triu(M, 1).T
+
+
+@dataclass
+class PeriodTorques:
+    """Friction and disturbance torques averaged over one control period, N m, eq. (1) signs.
+
+    dry : Coulomb/stiction torque F_dry (opposes motion), viscous : B qdot, tau_d : disturbance.
+    """
+
+    dry: np.ndarray
+    viscous: np.ndarray
+    tau_d: np.ndarray
+
+
+@dataclass
+class Plant:
+    """State (t, q, v) of one arm, advanced by ``advance(tau, steps)``."""
+
+    robot: Robot
+    friction: JointFriction
+    disturbance: Disturbance
+    h: float
+    t: float = 0.0
+    q: np.ndarray = field(default=None)
+    v: np.ndarray = field(default=None)
+
+    def __post_init__(self):
+        self.model = self.robot.model
+        self.data = self.model.createData()
+        n = self.robot.n
+        self.q = np.zeros(n) if self.q is None else np.array(self.q, dtype=float)
+        self.v = np.zeros(n) if self.v is None else np.array(self.v, dtype=float)
+        self.stuck = self.v == 0.0
+        self.solver = FrictionSolver(self.friction, self.h)
+
+    def reset(self, q: np.ndarray, v: np.ndarray, t: float) -> None:
+        self.q = np.array(q, dtype=float)
+        self.v = np.array(v, dtype=float)
+        self.t = float(t)
+        self.stuck = self.v == 0.0
+
+    def advance(self, tau: np.ndarray, steps: int) -> PeriodTorques:
+        """Hold ``tau`` (N m) for ``steps`` plant steps; return the period's mean torques."""
+        model, data, h, n = self.model, self.data, self.h, self.robot.n
+        solve = self.solver.solve
+        disturbance = self.disturbance.torque
+        q, v, t0 = self.q, self.v, self.t
+        vl, ql = v.tolist(), q.tolist()
+        stuck = self.stuck.tolist()
+        dry = [0.0] * n
+        visc = [0.0] * n
+        dist = np.zeros(n)
+        for k in range(steps):
+            tau_d = disturbance(t0 + k * h, q, v)
+            a = pin.aba(model, data, q, v, tau - tau_d).tolist()
+            M = pin.crba(model, data, q).tolist()  # upper triangle
+            v_free = [vl[i] + h * a[i] for i in range(n)]
+            vl, p_dry, p_visc = solve(vl, v_free, M, stuck)
+            stuck = [x == 0.0 for x in vl]
+            ql = [ql[i] + h * vl[i] for i in range(n)]
+            for i in range(n):
+                dry[i] -= p_dry[i]
+                visc[i] -= p_visc[i]
+            dist += tau_d
+            q, v = np.array(ql), np.array(vl)
+        self.q, self.v, self.t = q, v, t0 + steps * h
+        self.stuck = np.array(stuck)
+        T = steps * h
+        return PeriodTorques(dry=np.array(dry) / T, viscous=np.array(visc) / T, tau_d=dist / steps)
+
+    def energy(self) -> float:
+        """Kinetic plus gravitational potential energy, J."""
+        ke = pin.computeKineticEnergy(self.model, self.data, self.q, self.v)
+        pe = pin.computePotentialEnergy(self.model, self.data, self.q)
+        return ke + pe

@@ -1,0 +1,98 @@
+"""Robots: a URDF loaded into Pinocchio, with the limits the plant needs.
+
+The URDF alone fixes the geometry; gravity is Pinocchio's default direction (-z), with its
+magnitude set by the scenario (the paper uses g = 9.8 m/s^2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import RobotError
+from .paths import data_dir
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A fixed-base serial arm.
+
+    Attributes
+    ----------
+    name : robot name (URDF file stem).
+    urdf : path of the URDF file.
+    model : the Pinocchio model (rigid-body dynamics only; friction is the plant's own layer).
+    joint_names : names of the n actuated joints, in the order of q.
+    effort_limit : (n,) torque limits from the URDF, N m.
+    lower, upper : (n,) joint position limits from the URDF, rad.
+    velocity_limit : (n,) velocity limits from the URDF, rad/s.
+    """
+
+    name: str
+    urdf: Path
+    model: pin.Model
+    joint_names: tuple[str, ...]
+    effort_limit: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity_limit: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.model.nv
+
+
+def known_robots() -> list[str]:
+    """Names of the URDFs shipped in ``urdf/``."""
+    return sorted(p.stem for p in data_dir("urdf").glob("*.urdf"))
+
+
+def resolve_urdf(name_or_path: str | Path) -> Path:
+    """A URDF path from a shipped robot's name or a file path."""
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".urdf" or candidate.exists():
+        if not candidate.is_file():
+            raise RobotError(f"{candidate}: no such URDF file")
+        return candidate
+    shipped = data_dir("urdf") / f"{name_or_path}.urdf"
+    if shipped.is_file():
+        return shipped
+    raise RobotError(
+        f"unknown robot {str(name_or_path)!r}: known robots are {', '.join(known_robots())}, "
+        "or give a path to a .urdf file"
+    )
+
+
+def load_robot(name_or_path: str | Path, *, gravity: float = 9.81) -> Robot:
+    """Load a robot by shipped name (``"planar_2dof"``) or URDF path.
+
+    ``gravity`` is the magnitude in m/s^2 along -z.
+    """
+    path = resolve_urdf(name_or_path)
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError on bad XML
+        raise RobotError(f"{path}: cannot be loaded as a URDF ({exc})") from None
+    if model.nv == 0:
+        raise RobotError(f"{path}: the URDF has no movable joint")
+    if model.nq != model.nv:
+        raise RobotError(
+            f"{path}: only revolute and prismatic joints are supported "
+            f"(nq = {model.nq}, nv = {model.nv}: a continuous, planar or floating joint)"
+        )
+    model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+    names = tuple(model.names[j] for j in range(1, model.njoints))
+    return Robot(
+        name=path.stem,
+        urdf=path,
+        model=model,
+        joint_names=names,
+        effort_limit=np.array(model.effortLimit, dtype=float),
+        lower=np.array(model.lowerPositionLimit, dtype=float),
+        upper=np.array(model.upperPositionLimit, dtype=float),
+        velocity_limit=np.array(model.velocityLimit, dtype=float),
+    )

@@ -1,0 +1,484 @@
+"""Scenarios: TOML files in ``scenarios/``, validated on load into a ``Scenario``.
+
+A scenario file is read into plain tables, checked key by key (unknown keys, wrong types and
+out-of-range values are refused with the file, the key and what is allowed) and turned into
+the plant, sensor, controller and trajectory objects a run needs.  All values inside are SI;
+the only non-SI inputs are named as such (``positions_deg``), converted here.
+
+A file may start from another with ``extends = "NAME"``: tables merge key by key, the
+child's values win.  Command-line and Python overrides are dotted keys
+(``{"control.gamma": 0.6}``) applied before validation, so they are checked the same way.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controllers import CONTROLLERS, Gains
+from .disturbance import Constant, Disturbance, Sine, Spring
+from .errors import RobotError, ScenarioError
+from .friction import JointFriction
+from .paths import data_dir
+from .robots import Robot, load_robot, resolve_urdf
+from .sensors import Encoder, encoder_resolution
+from .trajectories import DecayingSine, QuinticSegments
+
+UNITS = {"rad": 1.0, "mrad": 1e3, "urad": 1e6, "deg": 180.0 / math.pi, "mdeg": 180e3 / math.pi}
+UNIT_LABELS = {"rad": "rad", "mrad": "1e-3 rad", "urad": "1e-6 rad", "deg": "deg", "mdeg": "1e-3 deg"}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: everything a run needs, SI units."""
+
+    name: str
+    description: str
+    path: Path
+    robot: Robot
+    friction: JointFriction
+    disturbance: Disturbance
+    encoder: Encoder
+    torque_limit: np.ndarray  # N m; inf = no saturation
+    gains: Gains
+    controllers: tuple[str, ...]  # the rows of `compare`
+    proposed: str  # the row the others are compared with
+    trajectory: Any
+    duration: float  # s, trajectory time simulated after the start-up hold
+    plant_step: float  # s
+    hold: float  # s, start-up hold phase before t = 0 (0: cold start at t = 0)
+    seed: int
+    unit: str  # report unit key of UNITS
+    settle_time: float  # s, "after start-up" RMS counts t >= settle_time
+    divergence_error: float  # rad
+    paper: dict = field(default_factory=dict)
+    raw: dict = field(default_factory=dict)  # the merged, overridden TOML tables
+
+    @property
+    def n(self) -> int:
+        return self.robot.n
+
+    @property
+    def substeps(self) -> int:
+        """Plant steps per control period."""
+        return int(round(self.gains.period / self.plant_step))
+
+
+# ---------------------------------------------------------------------------------------
+# Finding and reading files
+
+
+def scenario_names() -> list[str]:
+    return sorted(p.stem for p in data_dir("scenarios").glob("*.toml"))
+
+
+def list_scenarios() -> list[tuple[str, str]]:
+    """(name, one-line description) of every shipped scenario."""
+    out = []
+    for name in scenario_names():
+        path = data_dir("scenarios") / f"{name}.toml"
+        try:
+            raw = _read_merged(path, set())
+            desc = str(raw.get("description", ""))
+        except ScenarioError as exc:
+            desc = f"(invalid: {exc})"
+        out.append((name, desc))
+    return out
+
+
+def resolve_scenario(name_or_path: str | Path) -> Path:
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" or candidate.exists():
+        if not candidate.is_file():
+            raise ScenarioError(f"{candidate}: no such scenario file")
+        return candidate
+    shipped = data_dir("scenarios") / f"{name_or_path}.toml"
+    if shipped.is_file():
+        return shipped
+    raise ScenarioError(
+        f"unknown scenario {str(name_or_path)!r}: known scenarios are "
+        f"{', '.join(scenario_names())}, or give a path to a .toml file"
+    )
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot be read ({exc.strerror})") from None
+
+
+def _merge(base: dict, child: dict) -> dict:
+    out = dict(base)
+    for key, value in child.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _read_merged(path: Path, seen: set) -> dict:
+    raw = _read_toml(path)
+    parent = raw.pop("extends", None)
+    if parent is None:
+        return raw
+    if not isinstance(parent, str):
+        raise ScenarioError(f"{path}: extends: must be a scenario name or path, got {parent!r}")
+    parent_path = resolve_scenario(parent if not parent.endswith(".toml") else path.parent / parent)
+    key = parent_path.resolve()
+    if key in seen:
+        raise ScenarioError(f"{path}: extends: {parent!r} extends itself in a loop")
+    seen.add(key)
+    return _merge(_read_merged(parent_path, seen), raw)
+
+
+def _apply_overrides(raw: dict, overrides: dict[str, Any]) -> dict:
+    raw = _merge(raw, {})
+    for dotted, value in overrides.items():
+        keys = dotted.split(".")
+        table = raw
+        for k in keys[:-1]:
+            table = table.setdefault(k, {})
+            if not isinstance(table, dict):
+                raise ScenarioError(f"override {dotted}: {k} is not a table")
+        table[keys[-1]] = value
+    return raw
+
+
+# ---------------------------------------------------------------------------------------
+# Validation
+
+
+_MISSING = object()
+
+
+class _Table:
+    """Reads one TOML table, checking each key; ``done()`` refuses keys nobody asked for."""
+
+    def __init__(self, file: Path, where: str, table: Any, origin: dict[str, str], n: int = 0):
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{file}: {where}: must be a table, got {_show(table)}")
+        self.file, self.where, self.table, self.origin, self.n = file, where, table, origin, n
+        self.used: set[str] = set()
+
+    def loc(self, key: str) -> str:
+        dotted = f"{self.where}.{key}" if self.where else key
+        src = self.origin.get(dotted)
+        return f"{dotted} (from {src})" if src else dotted
+
+    def fail(self, key: str, msg: str) -> ScenarioError:
+        return ScenarioError(f"{self.file}: {self.loc(key)}: {msg}")
+
+    def has(self, key: str) -> bool:
+        return key in self.table
+
+    def get(self, key: str, default: Any = _MISSING) -> Any:
+        self.used.add(key)
+        if key not in self.table:
+            if default is _MISSING:
+                raise self.fail(key, "missing (required)")
+            return default
+        return self.table[key]
+
+    def number(self, key, default=_MISSING, *, lo=None, hi=None, lo_open=False) -> float:
+        value = self.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(key, f"must be a number, got {_show(value)}")
+        value = float(value)
+        _check_range(self, key, np.array([value]), lo, hi, lo_open, value)
+        return value
+
+    def integer(self, key, default=_MISSING, *, lo=None) -> int:
+        value = self.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(key, f"must be an integer, got {_show(value)}")
+        if lo is not None and value < lo:
+            raise self.fail(key, f"must be >= {lo}, got {value}")
+        return value
+
+    def string(self, key, default=_MISSING, *, choices=None) -> str:
+        value = self.get(key, default)
+        if not isinstance(value, str):
+            raise self.fail(key, f"must be a string, got {_show(value)}")
+        if choices is not None and value not in choices:
+            raise self.fail(key, f"must be one of {', '.join(map(repr, choices))}, got {value!r}")
+        return value
+
+    def vector(self, key, default=_MISSING, *, lo=None, hi=None, lo_open=False) -> np.ndarray:
+        """A per-joint value: one number for every joint, or a list of n numbers."""
+        value = self.get(key, default)
+        arr = _as_vector(value, self.n)
+        if arr is None:
+            raise self.fail(
+                key, f"must be a number or a list of {self.n} numbers (one per joint), "
+                f"got {_show(value)}"
+            )
+        _check_range(self, key, arr, lo, hi, lo_open, value)
+        return arr
+
+    def done(self) -> None:
+        unknown = sorted(set(self.table) - self.used)
+        if unknown:
+            allowed = ", ".join(sorted(self.used))
+            raise self.fail(unknown[0], f"unknown key (allowed here: {allowed})")
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _as_vector(value: Any, n: int) -> np.ndarray | None:
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, np.ndarray) and value.shape == (n,):
+        return value.astype(float)
+    if isinstance(value, (int, float)):
+        return np.full(n, float(value))
+    if isinstance(value, list) and len(value) == n and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) for x in value
+    ):
+        return np.array(value, dtype=float)
+    return None
+
+
+def _check_range(t: _Table, key, arr, lo, hi, lo_open, shown) -> None:
+    if not np.all(np.isfinite(arr)):
+        raise t.fail(key, f"must be finite, got {_show(shown)}")
+    if lo is not None and (np.any(arr <= lo) if lo_open else np.any(arr < lo)):
+        bound = f"> {lo:g}" if lo_open else f">= {lo:g}"
+        if hi is not None:
+            bound = f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+        raise t.fail(key, f"must be {bound}, got {_show(shown)}")
+    if hi is not None and np.any(arr > hi):
+        lo_txt = f"{'(' if lo_open else '['}{lo:g}, " if lo is not None else "<= "
+        bound = f"in {lo_txt}{hi:g}]" if lo is not None else f"<= {hi:g}"
+        raise t.fail(key, f"must be {bound}, got {_show(shown)}")
+
+
+def load_scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = None,
+                  origin: dict[str, str] | None = None) -> Scenario:
+    """Load and validate a scenario by shipped name (``"sim-two"``) or TOML path.
+
+    ``overrides`` are dotted keys (``{"control.gamma": 0.6, "run.seed": 3}``) applied on top
+    of the file before validation; ``origin`` optionally names where each came from (the CLI
+    passes ``{"control.gamma": "--gamma"}``) so that errors point at the option.
+    """
+    path = resolve_scenario(name_or_path)
+    raw = _read_merged(path, {path.resolve()})
+    raw = _apply_overrides(raw, overrides or {})
+    origin = dict(origin or {})
+    return _build(path, raw, origin)
+
+
+def _label(path: Path) -> Path:
+    """How errors name a file: shipped scenarios as scenarios/NAME.toml."""
+    shipped = data_dir("scenarios")
+    try:
+        return Path("scenarios") / path.resolve().relative_to(shipped.resolve())
+    except ValueError:
+        return path
+
+
+def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
+    file = _label(path)
+    top = _Table(file, "", raw, origin)
+    name = top.string("name", path.stem)
+    description = top.string("description", "")
+
+    # robot
+    rt = _Table(file, "robot", top.get("robot"), origin)
+    urdf = rt.string("urdf")
+    gravity = rt.number("gravity", 9.81, lo=0.0)
+    rt.done()
+    urdf_ref: str | Path = urdf
+    if urdf.endswith(".urdf"):
+        urdf_ref = (path.parent / urdf) if not Path(urdf).is_absolute() else Path(urdf)
+    try:
+        robot = load_robot(resolve_urdf(urdf_ref), gravity=gravity)
+    except RobotError as exc:
+        raise ScenarioError(f"{file}: robot.urdf: {exc}") from None
+    n = robot.n
+
+    # control (first: the period is needed to check the plant step)
+    ct = _Table(file, "control", top.get("control"), origin, n)
+    period = ct.number("period", lo=0.0, lo_open=True)
+    gains = Gains(
+        m_bar=ct.vector("m_bar", lo=0.0, lo_open=True),
+        k_p=ct.vector("k_p", lo=0.0),
+        k_d=ct.vector("k_d", lo=0.0),
+        beta=ct.vector("beta", 0.0, lo=0.0),
+        gamma=ct.vector("gamma", 1.0, lo=0.0, hi=1.0),
+        period=period,
+        lpf_cutoff=ct.number("lpf_cutoff", lo=0.0, lo_open=True) if ct.has("lpf_cutoff") else None,
+    )
+    ct.used.add("lpf_cutoff")
+    controllers = ct.get("controllers", ["hsia", "jin", "tsm"])
+    if not (isinstance(controllers, list) and controllers and all(isinstance(c, str) for c in controllers)):
+        raise ct.fail("controllers", f"must be a non-empty list of names, got {_show(controllers)}")
+    for c in controllers:
+        if c not in CONTROLLERS:
+            raise ct.fail("controllers", f"unknown controller {c!r} (one of {', '.join(CONTROLLERS)})")
+    if "tsm-lpf" in controllers and gains.lpf_cutoff is None:
+        raise ct.fail("lpf_cutoff", "missing: needed by the tsm-lpf controller")
+    proposed = ct.string("proposed", "tsm", choices=list(CONTROLLERS))
+    ct.done()
+
+    # plant
+    pt = _Table(file, "plant", top.get("plant", {}), origin)
+    step = pt.number("step", period / 10.0, lo=0.0, lo_open=True)
+    ratio = period / step
+    if step > period or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise pt.fail("step", f"must divide control.period = {period:g} s, got {step:g} s")
+    pt.done()
+
+    # friction
+    ft = _Table(file, "friction", top.get("friction", {}), origin, n)
+    coulomb = ft.vector("coulomb", 0.0, lo=0.0)
+    static = ft.vector("static", coulomb, lo=0.0)
+    if np.any(static < coulomb):
+        raise ft.fail("static", f"must be >= friction.coulomb (breakaway >= sliding), got {static.tolist()}")
+    friction = JointFriction(
+        viscous=ft.vector("viscous", 0.0, lo=0.0),
+        coulomb=coulomb,
+        static=static,
+        stribeck_velocity=ft.vector("stribeck_velocity", 0.01, lo=0.0, lo_open=True),
+    )
+    ft.done()
+
+    # disturbance
+    terms = []
+    dlist = top.get("disturbance", [])
+    if not isinstance(dlist, list):
+        raise top.fail("disturbance", "must be an array of tables ([[disturbance]])")
+    for i, entry in enumerate(dlist):
+        dt = _Table(file, f"disturbance[{i}]", entry, origin, n)
+        kind = dt.string("kind", choices=["spring", "sine", "constant"])
+        if kind == "spring":
+            terms.append(Spring(dt.vector("stiffness", lo=0.0), dt.vector("rest", 0.0)))
+        elif kind == "sine":
+            terms.append(Sine(dt.vector("amplitude"), dt.number("frequency", lo=0.0),
+                              dt.number("phase", 0.0)))
+        else:
+            terms.append(Constant(dt.vector("value")))
+        dt.done()
+
+    # sensor
+    st = _Table(file, "sensor", top.get("sensor", {}), origin, n)
+    noise = st.string("noise", "none", choices=["none", "uniform", "gaussian"])
+    amp = st.vector("noise_amplitude", 0.0, lo=0.0)
+    counts = st.vector("counts_per_rev", 0.0, lo=0.0)
+    gear = st.vector("gear_ratio", 1.0, lo=0.0, lo_open=True)
+    st.done()
+    resolution = np.where(counts > 0, [encoder_resolution(c, g) if c > 0 else 0.0
+                                       for c, g in zip(counts, gear)], 0.0)
+    encoder = Encoder(resolution=resolution, noise=noise, noise_amplitude=amp)
+
+    # actuator
+    at = _Table(file, "actuator", top.get("actuator", {}), origin, n)
+    lim = at.get("torque_limit", "urdf")
+    if lim == "urdf":
+        torque_limit = robot.effort_limit.copy()
+    elif lim == "none":
+        torque_limit = np.full(n, np.inf)
+    else:
+        if isinstance(lim, str):
+            raise at.fail("torque_limit", f"must be \"urdf\", \"none\" or {n} positive numbers, got {lim!r}")
+        torque_limit = at.vector("torque_limit", lo=0.0, lo_open=True)
+    at.done()
+
+    # trajectory
+    tt = _Table(file, "trajectory", top.get("trajectory"), origin, n)
+    kind = tt.string("kind", choices=["decaying_sine", "quintic"])
+    if kind == "decaying_sine":
+        trajectory = DecayingSine(amplitude=tt.vector("amplitude"), period=tt.number("period", lo=0.0, lo_open=True))
+        traj_end = math.inf
+    else:
+        trajectory, traj_end = _quintic(tt, n)
+    tt.done()
+
+    # start-up, run, report
+    sut = _Table(file, "startup", top.get("startup", {}), origin)
+    hold = sut.number("hold", 0.0, lo=0.0)
+    sut.done()
+    _check_multiple(sut, "hold", hold, period)
+
+    run = _Table(file, "run", top.get("run", {}), origin)
+    duration = run.number("duration", traj_end if math.isfinite(traj_end) else _MISSING, lo=0.0, lo_open=True)
+    seed = run.integer("seed", 1, lo=0)
+    run.done()
+    _check_multiple(run, "duration", duration, period)
+
+    rep = _Table(file, "report", top.get("report", {}), origin)
+    unit = rep.string("unit", "rad", choices=list(UNITS))
+    settle_time = rep.number("settle_time", 1.0, lo=0.0)
+    if settle_time >= duration:
+        raise rep.fail("settle_time", f"must be < run.duration = {duration:g} s, got {settle_time:g}")
+    divergence_error = rep.number("divergence_error", 1.0, lo=0.0, lo_open=True)
+    rep.done()
+
+    paper = top.get("paper", {})
+    _check_paper(_Table(file, "paper", paper, origin), n)
+    top.done()
+
+    return Scenario(
+        name=name, description=description, path=path, robot=robot, friction=friction,
+        disturbance=Disturbance(tuple(terms)), encoder=encoder, torque_limit=torque_limit,
+        gains=gains, controllers=tuple(controllers), proposed=proposed, trajectory=trajectory,
+        duration=duration, plant_step=step, hold=hold, seed=seed, unit=unit,
+        settle_time=settle_time, divergence_error=divergence_error, paper=paper, raw=raw,
+    )
+
+
+def _check_multiple(t: _Table, key: str, value: float, period: float) -> None:
+    k = value / period
+    if abs(k - round(k)) > 1e-9 * max(1.0, k):
+        raise t.fail(key, f"must be a whole number of control periods ({period:g} s), got {value:g}")
+
+
+def _quintic(tt: _Table, n: int) -> tuple[QuinticSegments, float]:
+    times = tt.get("times")
+    if not (isinstance(times, list) and len(times) >= 2 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in times)):
+        raise tt.fail("times", f"must be a list of at least 2 knot times (s), got {_show(times)}")
+    times = np.array(times, dtype=float)
+    if times[0] != 0.0 or np.any(np.diff(times) <= 0):
+        raise tt.fail("times", "must start at 0 and increase strictly")
+    key = "positions_deg" if tt.has("positions_deg") else "positions"
+    scale = math.pi / 180.0 if key == "positions_deg" else 1.0
+    tt.used.update({"positions_deg", "positions"})
+    rows = tt.get(key)
+    ok = isinstance(rows, list) and len(rows) == n and all(
+        isinstance(r, list) and len(r) == len(times)
+        and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in r) for r in rows)
+    if not ok:
+        raise tt.fail(key, f"must be {n} lists (one per joint) of {len(times)} knot positions")
+    positions = np.array(rows, dtype=float).T * scale  # (m, n)
+    return QuinticSegments(times=times, positions=positions), float(times[-1])
+
+
+def _check_paper(pt: _Table, n: int) -> None:
+    pt.string("source", "")
+    pt.string("unit", "")
+    pt.string("notes", "")
+    order = pt.get("order", [])
+    if not (isinstance(order, list) and all(c in CONTROLLERS for c in order)):
+        raise pt.fail("order", f"must list controller names, largest error first, got {_show(order)}")
+    rms = pt.get("rms", {})
+    if not isinstance(rms, dict):
+        raise pt.fail("rms", "must be a table: controller = [RMS per column]")
+    for c, values in rms.items():
+        if c not in CONTROLLERS:
+            raise pt.fail("rms", f"unknown controller {c!r}")
+        if not (isinstance(values, list) and all(isinstance(x, (int, float)) for x in values)):
+            raise pt.fail(f"rms.{c}", "must be a list of numbers")
+    pt.done()

@@ -1,0 +1,42 @@
+"""Sensor layer: what the controller sees of the arm, the measured joint positions.
+
+    y = Q(q + noise),   Q(x) = r * round(x / r)
+
+noise is uniform on [-a, a] or Gaussian with standard deviation sigma (seeded); r is the
+encoder's joint resolution, 2 pi / (counts per revolution x gear ratio) for an encoder at the
+motor shaft.  Q rounds to the nearest count (a mid-tread quantizer, unbiased); r = 0 means an
+ideal, unquantized sensor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Encoder:
+    """Per-joint position sensor.  Arrays are (n,), SI units."""
+
+    resolution: np.ndarray  # r, rad; 0 = not quantized
+    noise: str  # "none", "uniform" or "gaussian"
+    noise_amplitude: np.ndarray  # a (uniform half-width) or sigma (gaussian), rad
+
+    def measure(self, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The measured positions for true positions q."""
+        y = q
+        if self.noise == "uniform":
+            y = y + rng.uniform(-1.0, 1.0, size=q.shape) * self.noise_amplitude
+        elif self.noise == "gaussian":
+            y = y + rng.standard_normal(size=q.shape) * self.noise_amplitude
+        r = self.resolution
+        if np.any(r > 0.0):
+            safe = np.where(r > 0.0, r, 1.0)
+            y = np.where(r > 0.0, np.round(y / safe) * safe, y)
+        return y
+
+
+def encoder_resolution(counts_per_rev: float, gear_ratio: float) -> float:
+    """Joint resolution, rad, of an encoder of ``counts_per_rev`` on the motor shaft."""
+    return 2.0 * np.pi / (counts_per_rev * gear_ratio)
