@@ -21,8 +21,9 @@ from .simulation import SimulationResult
 ERROR_DEFINITION = "true joint error q_d - q at the control instants (plant position, not the measurement)"
 
 
-def _scaled(values, scale: float) -> list[float]:
-    return [float(x) * scale for x in values]
+def _scaled(values, scale: float) -> list[float | None]:
+    """Values times scale, as JSON-able floats (None for NaN: an empty window)."""
+    return [None if math.isnan(x) else float(x) * scale for x in values]
 
 
 def result_row(result: SimulationResult, unit: str) -> dict:
@@ -79,7 +80,7 @@ def report(scenario: Scenario, outcomes: dict[str, SimulationResult | Simulation
 def _ratio(values, ref) -> list[float] | None:
     if not values or not ref:
         return None
-    return [a / b if b else math.inf for a, b in zip(values, ref)]
+    return [a / b if (a is not None and b) else None for a, b in zip(values, ref)]
 
 
 def order_reproduced(rows: list[dict], order: list[str]) -> bool | None:

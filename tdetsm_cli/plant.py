@@ -13,6 +13,7 @@ joints exactly at rest, friction never adding energy.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,6 +62,8 @@ class Plant:
         self.v = np.zeros(n) if self.v is None else np.array(self.v, dtype=float)
         self.stuck = self.v == 0.0
         self.solver = FrictionSolver(self.friction, self.h)
+        self.profile = False  # when True, advance() adds its wall time to self.timings
+        self.timings = {"dynamics": 0.0, "friction": 0.0}
 
     def reset(self, q: np.ndarray, v: np.ndarray, t: float) -> None:
         self.q = np.array(q, dtype=float)
@@ -79,12 +82,20 @@ class Plant:
         dry = [0.0] * n
         visc = [0.0] * n
         dist = np.zeros(n)
+        prof = self.profile
+        clock = time.perf_counter
         for k in range(steps):
+            c0 = clock() if prof else 0.0
             tau_d = disturbance(t0 + k * h, q, v)
             a = pin.aba(model, data, q, v, tau - tau_d).tolist()
             M = pin.crba(model, data, q).tolist()  # upper triangle
             v_free = [vl[i] + h * a[i] for i in range(n)]
+            c1 = clock() if prof else 0.0
             vl, p_dry, p_visc = solve(vl, v_free, M, stuck)
+            if prof:
+                c2 = clock()
+                self.timings["dynamics"] += c1 - c0
+                self.timings["friction"] += c2 - c1
             stuck = [x == 0.0 for x in vl]
             ql = [ql[i] + h * vl[i] for i in range(n)]
             for i in range(n):

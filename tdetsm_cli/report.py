@@ -93,11 +93,11 @@ def print_bench(rows: list[dict], console: Console) -> None:
                   caption="shares from a second, instrumented run of the same scenario",
                   caption_justify="left")
     for name in ["scenario", "controller", "plant steps", "simulated s", "wall s", "real-time x",
-                 "steps/s", "dynamics+friction", "controller", "sensor", "bookkeeping"]:
+                 "steps/s", "dynamics", "friction", "controller", "sensor", "bookkeeping"]:
         table.add_column(name, justify="left" if name in ("scenario", "controller") else "right")
     for r in rows:
         share = r["shares"]
         table.add_row(r["scenario"], r["controller"], f"{r['plant_steps']:,}", f"{r['simulated']:g}",
                       f"{r['wall']:.2f}", f"{r['realtime_factor']:.2f}", f"{r['steps_per_s']:,.0f}",
-                      *(f"{100 * share[k]:.0f} %" for k in ("dynamics+friction", "controller", "sensor", "bookkeeping")))
+                      *(f"{100 * share[k]:.0f} %" for k in ("dynamics", "friction", "controller", "sensor", "bookkeeping")))
     console.print(table)

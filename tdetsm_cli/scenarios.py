@@ -421,8 +421,6 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     rep = _Table(file, "report", top.get("report", {}), origin)
     unit = rep.string("unit", "rad", choices=list(UNITS))
     settle_time = rep.number("settle_time", 1.0, lo=0.0)
-    if settle_time >= duration:
-        raise rep.fail("settle_time", f"must be < run.duration = {duration:g} s, got {settle_time:g}")
     divergence_error = rep.number("divergence_error", 1.0, lo=0.0, lo_open=True)
     rep.done()
 

@@ -83,8 +83,13 @@ class SimulationResult:
         return self.t >= (0.0 if after is None else after) - 1e-12
 
     def rms(self, after: float | None = None) -> np.ndarray:
-        """RMS of the true error per joint, rad, over the trajectory (t >= 0) or t >= after."""
+        """RMS of the true error per joint, rad, over the trajectory (t >= 0) or t >= after.
+
+        NaN where the window holds no instant (``after`` beyond the end of the run).
+        """
         e = self.e[self.window(after)]
+        if e.shape[0] == 0:
+            return np.full(self.e.shape[1], np.nan)
         return np.sqrt(np.mean(e * e, axis=0))
 
     def max_error(self, after: float | None = None) -> np.ndarray:
@@ -120,7 +125,8 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
 
     ``seed`` (default: the scenario's ``run.seed``) seeds the sensor noise: the same scenario,
     controller and seed give the same arrays, bit for bit.  ``profile`` records where the
-    wall time goes (in ``result.timings``), at some cost in speed.
+    wall time goes (``result.timings``: dynamics, friction, controller, sensor, bookkeeping,
+    in s), at some cost in speed.
 
     Raises ``SimulationDiverged`` when the state turns non-finite or the error passes the
     scenario's ``report.divergence_error``.
@@ -145,7 +151,8 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
     log = {k: np.zeros((K, n)) for k in (
         "q", "qd", "y", "tau_cmd", "tau", "n_hat", "injection", "correction", "s", "soft", "hard")}
     saturated = np.zeros((K, n), dtype=bool)
-    timings = {"dynamics+friction": 0.0, "controller": 0.0, "sensor": 0.0, "bookkeeping": 0.0}
+    timings = {"plant": 0.0, "controller": 0.0, "sensor": 0.0, "bookkeeping": 0.0}
+    plant.profile = profile
     clock = time.perf_counter
 
     tau_prev = None
@@ -189,8 +196,15 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
             c4 = clock()
             timings["sensor"] += c1 - c0
             timings["controller"] += c2 - c1
-            timings["dynamics+friction"] += c3 - c2
+            timings["plant"] += c3 - c2
             timings["bookkeeping"] += c4 - c3
+    if profile:
+        # the plant's share splits into the dynamics (disturbance, ABA, CRBA) and the friction
+        # solve; what is left of it is the plant loop's own bookkeeping
+        plant_total = timings.pop("plant")
+        timings["dynamics"] = plant.timings["dynamics"]
+        timings["friction"] = plant.timings["friction"]
+        timings["bookkeeping"] += plant_total - timings["dynamics"] - timings["friction"]
     return SimulationResult(
         scenario=sc.name, controller=controller, joint_names=robot.joint_names,
         settle_time=sc.settle_time, t=t, q_des=q_des, qd_des=qd_des, qdd_des=qdd_des,

@@ -1,0 +1,105 @@
+"""The command line, run as a user runs it: a subprocess, from a folder outside the repo."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ENV = {**os.environ, "NO_COLOR": "1", "COLUMNS": "120"}
+
+
+def tdetsm(*args, cwd):
+    exe = Path(sys.executable).with_name("tdetsm")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "tdetsm_cli"]
+    return subprocess.run(cmd + list(args), capture_output=True, text=True, cwd=cwd, env=ENV,
+                          timeout=300)
+
+
+def test_console_script_is_installed():
+    assert Path(sys.executable).with_name("tdetsm").exists()
+
+
+def test_list_names_every_scenario(tmp_path):
+    out = tdetsm("list", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    names = [line.split()[0] for line in out.stdout.splitlines()]
+    assert {"sim-one", "sim-one-soft", "sim-two"} <= set(names)
+
+
+def test_run_json_has_the_documented_shape(tmp_path):
+    out = tdetsm("run", "sim-two", "--duration", "0.5", "--controller", "jin", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    rep = json.loads(out.stdout)  # one JSON object and nothing else
+    assert rep["scenario"] == "sim-two" and rep["unit"] == "1e-3 deg"
+    assert rep["columns"] == ["q1", "q2"]
+    (row,) = rep["rows"]
+    assert row["controller"] == "jin" and len(row["rms"]) == 2 and len(row["max"]) == 2
+    assert all(m >= r > 0 for m, r in zip(row["max"], row["rms"]))
+
+
+def test_compare_json_rows_and_ratios(tmp_path):
+    out = tdetsm("compare", "sim-two", "--duration", "1", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    rep = json.loads(out.stdout)
+    assert [r["controller"] for r in rep["rows"]] == ["hsia", "jin", "tsm"]
+    tsm = rep["rows"][2]
+    assert tsm["ratio"] == [1.0, 1.0]
+    assert rep["paper_order"] == ["hsia", "jin", "tsm"] and isinstance(rep["order_reproduced"], bool)
+
+
+def test_compare_table_is_readable(tmp_path):
+    out = tdetsm("compare", "sim-one", "--duration", "2", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    for text in ("Hsia (31)", "Jin (32)", "proposed TDE+TSM (13)", "1e-3 rad", "true joint error"):
+        assert text in out.stdout, text
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["run", "no-such"], "unknown scenario 'no-such'"),
+    (["run", "sim-two", "--gamma", "1.5"], "--gamma"),
+    (["run", "sim-two", "--m-bar", "0.1,0.2,0.3"], "--m-bar"),
+    (["run", "sim-two", "--gamma", "abc"], "--gamma"),
+    (["run", "sim-two", "--controller", "pid"], "--controller"),
+    (["run", "sim-two", "--plant-step", "3e-4"], "--plant-step"),
+    (["compare", "sim-two", "--controllers", "hsia,pid"], "--controllers"),
+    (["run", "missing.toml"], "missing.toml"),
+])
+def test_user_errors_exit_2_with_one_line_and_no_traceback(tmp_path, args, needle):
+    out = tdetsm(*args, cwd=tmp_path)
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert needle in out.stderr
+    assert "Traceback" not in out.stderr + out.stdout
+    assert len([ln for ln in out.stderr.splitlines() if ln.strip()]) <= 3
+
+
+def test_bad_scenario_file_names_file_and_key(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('extends = "sim-two"\n[control]\ngama = 0.5\n')
+    out = tdetsm("run", str(bad), cwd=tmp_path)
+    assert out.returncode == 2
+    assert "bad.toml" in out.stderr and "control.gama" in out.stderr and "unknown key" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_divergence_exits_1_and_says_when_and_where(tmp_path):
+    out = tdetsm("run", "sim-two", "--m-bar", "30", "--controller", "hsia", "--duration", "5", cwd=tmp_path)
+    assert out.returncode == 1
+    assert "diverged at t =" in out.stderr and "joint" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("command", ["list", "run", "compare", "bench"])
+def test_every_command_has_help_with_an_example(tmp_path, command):
+    out = tdetsm(command, "--help", cwd=tmp_path)
+    assert out.returncode == 0
+    assert "Example:" in out.stdout
+
+
+def test_bench_prints_figures(tmp_path):
+    out = tdetsm("bench", "sim-one", "--duration", "1", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    (row,) = json.loads(out.stdout)["bench"]
+    assert row["realtime_factor"] > 0 and abs(sum(row["shares"].values()) - 1.0) < 1e-9
