@@ -17,6 +17,7 @@ from rich.console import Console
 from . import metrics, report
 from .controllers import CONTROLLERS
 from .errors import SimulationDiverged, UserInputError
+from .robots import describe, known_robots, load_robot
 from .scenarios import UNITS, list_scenarios, load_scenario
 from .simulation import run_controllers, simulate
 
@@ -83,6 +84,20 @@ def list_cmd():
     """
     for name, desc in list_scenarios():
         click.echo(f"{name:14s} {desc}")
+
+
+@cli.command()
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+def robots(as_json):
+    """List the robots in urdf/: joints, torque limits, total mass.
+
+    Example: tdetsm robots
+    """
+    rows = [describe(load_robot(name)) for name in known_robots()]
+    if as_json:
+        click.echo(json.dumps({"robots": rows}))
+        return
+    report.print_robots(rows, Console())
 
 
 @cli.command()

@@ -101,3 +101,13 @@ def print_bench(rows: list[dict], console: Console) -> None:
                       f"{r['wall']:.2f}", f"{r['realtime_factor']:.2f}", f"{r['steps_per_s']:,.0f}",
                       *(f"{100 * share[k]:.0f} %" for k in ("dynamics", "friction", "controller", "sensor", "bookkeeping")))
     console.print(table)
+
+
+def print_robots(rows: list[dict], console: Console) -> None:
+    table = Table(title="Robots in urdf/ (limits from the URDF; gravity is -z)")
+    for name in ["robot", "joints", "torque limits (N m)", "mass (kg)", "links"]:
+        table.add_column(name, justify="right" if name == "mass (kg)" else "left")
+    for r in rows:
+        table.add_row(r["name"], ", ".join(r["joints"]), ", ".join(f"{x:g}" for x in r["effort_limit"]),
+                      f"{r['mass']:.3f}", ", ".join(r["links"]))
+    console.print(table)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import yourdfpy
 
 from .errors import RobotError
 from .paths import data_dir
@@ -67,12 +68,41 @@ def resolve_urdf(name_or_path: str | Path) -> Path:
     )
 
 
+def check_urdf(path: Path) -> yourdfpy.URDF:
+    """Parse and validate a URDF with yourdfpy (meshes are not needed and not loaded)."""
+    try:
+        urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
+                                  load_collision_meshes=False)
+    except Exception as exc:  # yourdfpy raises lxml / ValueError / KeyError on broken files
+        raise RobotError(f"{path}: not a valid URDF ({exc})") from None
+    if not urdf.validate():
+        raise RobotError(f"{path}: not a valid URDF (yourdfpy's validation failed)")
+    return urdf
+
+
+def describe(robot: Robot) -> dict:
+    """Links, joints, limits and total mass of a robot, as plain data."""
+    urdf = check_urdf(robot.urdf)
+    masses = [robot.model.inertias[i].mass for i in range(1, robot.model.njoints)]
+    return {
+        "name": robot.name,
+        "urdf": str(robot.urdf),
+        "links": [link.name for link in urdf.robot.links],
+        "joints": list(robot.joint_names),
+        "effort_limit": robot.effort_limit.tolist(),
+        "lower": robot.lower.tolist(),
+        "upper": robot.upper.tolist(),
+        "mass": float(sum(masses)),
+    }
+
+
 def load_robot(name_or_path: str | Path, *, gravity: float = 9.81) -> Robot:
     """Load a robot by shipped name (``"planar_2dof"``) or URDF path.
 
     ``gravity`` is the magnitude in m/s^2 along -z.
     """
     path = resolve_urdf(name_or_path)
+    check_urdf(path)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError on bad XML

@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .controllers import TDEController, gains_for
-from .errors import SimulationDiverged
+from .controllers import CONTROLLERS, TDEController, gains_for
+from .errors import ScenarioError, SimulationDiverged, UserInputError
 from .friction import FrictionSolveError
 from .plant import Plant
 from .scenarios import Scenario
@@ -135,6 +135,10 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
     sc = scenario
     robot = sc.robot
     n = robot.n
+    if controller not in CONTROLLERS:
+        raise UserInputError(f"unknown controller {controller!r}: one of {', '.join(CONTROLLERS)}")
+    if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
+        raise ScenarioError(f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it")
     gains = gains_for(controller, sc.gains)
     ctrl = TDEController(gains)
     plant = Plant(robot, sc.friction, sc.disturbance, sc.plant_step)

@@ -91,7 +91,7 @@ def test_divergence_exits_1_and_says_when_and_where(tmp_path):
     assert "Traceback" not in out.stderr
 
 
-@pytest.mark.parametrize("command", ["list", "run", "compare", "bench"])
+@pytest.mark.parametrize("command", ["list", "robots", "run", "compare", "bench"])
 def test_every_command_has_help_with_an_example(tmp_path, command):
     out = tdetsm(command, "--help", cwd=tmp_path)
     assert out.returncode == 0
@@ -103,3 +103,30 @@ def test_bench_prints_figures(tmp_path):
     assert out.returncode == 0, out.stderr
     (row,) = json.loads(out.stdout)["bench"]
     assert row["realtime_factor"] > 0 and abs(sum(row["shares"].values()) - 1.0) < 1e-9
+
+
+def test_robots_lists_the_four_urdfs(tmp_path):
+    out = tdetsm("robots", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    rows = {r["name"]: r for r in json.loads(out.stdout)["robots"]}
+    assert set(rows) == {"single_arm", "planar_2dof", "scara", "puma3"}
+    assert rows["planar_2dof"]["mass"] == pytest.approx(2.0, rel=1e-12)
+    assert rows["scara"]["effort_limit"] == pytest.approx([239.0, 73.6], rel=1e-12)
+
+
+def test_installed_package_carries_urdfs_and_scenarios(tmp_path):
+    """Run from a folder outside the repository, the package finds its own data files."""
+    code = ("import tdetsm_cli, tdetsm_cli.paths as p, pathlib; "
+            "pkg = pathlib.Path(tdetsm_cli.__file__).parent; "
+            "print(p.data_dir('urdf').is_relative_to(pkg), p.data_dir('scenarios').is_relative_to(pkg))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert out.stdout.split() == ["True", "True"], out.stdout + out.stderr
+
+
+def test_lpf_controller_without_cutoff_is_a_user_error(tmp_path):
+    f = tmp_path / "nolpf.toml"
+    f.write_text((Path(__file__).parent.parent / "scenarios" / "sim-one.toml").read_text()
+                 .replace("lpf_cutoff = 4000.0", ""))
+    out = tdetsm("run", str(f), "--controller", "tsm-lpf", "--duration", "0.1", cwd=tmp_path)
+    assert out.returncode == 2 and "control.lpf_cutoff" in out.stderr
+    assert "Traceback" not in out.stderr
