@@ -21,12 +21,14 @@ The friction impulse never points along v_next, so it never adds kinetic energy
 is solved exactly by an active-set iteration over the joint modes (stuck, sliding + or -),
 warm-started from the previous step's modes: given the modes, the sliding velocities solve
 one small linear system; a sliding joint whose velocity comes out with the wrong sign sticks,
-a stuck joint whose holding impulse exceeds h F_s breaks away.  A stuck joint's velocity is
+a stuck joint whose holding impulse exceeds h F_s breaks away.  Should those flips go round in
+a circle, every assignment of modes is tried in a fixed order (3^n small solves, rare).  A stuck joint's velocity is
 exactly zero, so its position does not move by a single bit.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -112,46 +114,53 @@ class FrictionSolver:
         for i in range(n):
             x = v[i] * self.inv_vs[i]
             h_slide[i] = self.hFc[i] + self.hdF[i] * math.exp(-x * x) if self.hdF[i] else self.hFc[i]
-        # Modes: 0 stuck, +1 / -1 sliding that way.  Warm start from the last step.
-        mode = [0.0 if stuck[i] else (1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0))
-                for i in range(n)]
-        for iteration in range(ACTIVE_SET_MAX_ITER):
-            S = [i for i in range(n) if mode[i] != 0.0]
+        # A joint that keeps sliding the way it went feels the Stribeck level; one that breaks
+        # away or reverses (passes through zero velocity) feels the breakaway level.
+        keeps = [(not stuck[i]) and v[i] != 0.0 for i in rng]
+        sgn_v = [1.0 if v[i] > 0.0 else -1.0 for i in rng]
+
+        def attempt(mode):
+            """v_next and p for given modes, and the joints whose mode is inconsistent."""
+            S = [i for i in rng if mode[i] != 0.0]
             v_next = [0.0] * n
             if S:
-                # A joint that keeps sliding the way it went feels the Stribeck level; one
-                # that breaks away or reverses (passes through zero) the breakaway level.
-                rhs = [Mvf[i] - mode[i] * (h_slide[i] if (not stuck[i] and mode[i] * v[i] > 0.0)
+                rhs = [Mvf[i] - mode[i] * (h_slide[i] if (keeps[i] and mode[i] == sgn_v[i])
                                           else hFs[i]) for i in S]
                 A = [[Ms[i][j] + (hB[i] if i == j else 0.0) for j in S] for i in S]
                 for i, x in zip(S, _solve_spd(A, rhs)):
                     v_next[i] = x
             p = [_dot(Ms[i], v_next) - Mvf[i] for i in rng]
-            worst, worst_i, wrong = 0.0, -1, False
-            for i in range(n):
-                if mode[i] != 0.0:
-                    bad = v_next[i] * mode[i] <= 0.0  # slid the wrong way: it sticks
-                    excess = abs(v_next[i]) * Ms[i][i] + hFs[i]
-                else:
-                    bad = abs(p[i]) > hFs[i]  # holding needs more than breakaway: it slips
-                    excess = abs(p[i]) - hFs[i]
-                if bad:
-                    if iteration < 2 * n + 4:
-                        # Change every inconsistent joint at once (fast, the usual case) ...
-                        mode[i] = 0.0 if mode[i] != 0.0 else (-1.0 if p[i] > 0.0 else 1.0)
-                        wrong = True
-                    elif excess > worst:
-                        worst, worst_i = excess, i
-            if iteration >= 2 * n + 4 and worst_i >= 0:
-                # ... and, should that cycle, only the most inconsistent one.
-                i = worst_i
+            bad = [i for i in rng if (v_next[i] * mode[i] <= 0.0 if mode[i] != 0.0
+                                      else abs(p[i]) > hFs[i])]
+            return v_next, p, bad
+
+        # Modes: 0 stuck, +1 / -1 sliding that way.  Warm start from the last step; then flip
+        # every inconsistent joint (a slider that came out going the wrong way sticks, a
+        # stuck joint that needs more than breakaway slips the way it is pushed).
+        mode = [0.0 if stuck[i] else (1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0))
+                for i in rng]
+        seen = set()
+        for _ in range(ACTIVE_SET_MAX_ITER):
+            v_next, p, bad = attempt(mode)
+            if not bad:
+                return self._impulses(v_next, p)
+            seen.add(tuple(mode))
+            for i in bad:
                 mode[i] = 0.0 if mode[i] != 0.0 else (-1.0 if p[i] > 0.0 else 1.0)
-                wrong = True
-            if not wrong:
-                p_visc = [-hB[i] * v_next[i] for i in range(n)]
-                p_dry = [p[i] - p_visc[i] for i in range(n)]
-                return v_next, p_dry, p_visc
+            if tuple(mode) in seen:
+                break
+        # The flips went round in a circle (seen with ill-conditioned M, n >= 3): try every
+        # assignment of modes, in a fixed order, and take the first consistent one.
+        for modes in itertools.product((0.0, 1.0, -1.0), repeat=n):
+            v_next, p, bad = attempt(list(modes))
+            if not bad:
+                return self._impulses(v_next, p)
         raise FrictionSolveError("the friction impulse found no consistent stick/slip modes")
+
+    def _impulses(self, v_next: list, p: list) -> tuple[list, list, list]:
+        p_visc = [-hb * vi for hb, vi in zip(self.hB, v_next)]
+        p_dry = [pi - pv for pi, pv in zip(p, p_visc)]
+        return v_next, p_dry, p_visc
 
 
 def _dot(a: list, b: list) -> float:
