@@ -14,12 +14,12 @@ import time
 import click
 from rich.console import Console
 
-from . import metrics, report
+from . import metrics, report, studies
 from .controllers import CONTROLLERS
 from .errors import SimulationDiverged, UserInputError
 from .robots import describe, known_robots, load_robot
 from .scenarios import UNITS, list_scenarios, load_scenario
-from .simulation import run_controllers, simulate
+from .simulation import simulate
 
 
 class Numbers(click.ParamType):
@@ -43,7 +43,8 @@ NUMBERS = Numbers()
 def _overrides(**options) -> tuple[dict, dict]:
     keys = {"gamma": ("control.gamma", "--gamma"), "beta": ("control.beta", "--beta"),
             "m_bar": ("control.m_bar", "--m-bar"), "duration": ("run.duration", "--duration"),
-            "seed": ("run.seed", "--seed"), "plant_step": ("plant.step", "--plant-step")}
+            "seed": ("run.seed", "--seed"), "plant_step": ("plant.step", "--plant-step"),
+            "payload": ("robot.payload", "--payload")}
     values, origin = {}, {}
     for opt, value in options.items():
         if value is not None:
@@ -62,6 +63,8 @@ def scenario_options(f):
         click.option("--duration", type=float, help="Trajectory time to simulate, s."),
         click.option("--seed", type=click.IntRange(min=0), help="Sensor-noise seed (default: the scenario's)."),
         click.option("--plant-step", "plant_step", type=float, help="Plant integration step, s; must divide L."),
+        click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only; "
+                      "0 to the robot's robot.payload_max). compare adds it as one more row."),
         click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else."),
     ]):
         f = decorator(f)
@@ -127,15 +130,15 @@ def run(scenario, controller, as_json, **opts):
 @click.argument("scenario")
 @click.option("--controllers", help="Comma-separated rows (default: the scenario's control.controllers).")
 @scenario_options
-def compare(scenario, controllers, as_json, **opts):
+def compare(scenario, controllers, as_json, payload, **opts):
     """Compare the controllers on the same plant: RMS error per joint, beside the paper's.
 
-    SCENARIO is a name from `tdetsm list` or a path to a TOML file.
+    SCENARIO is a name from `tdetsm list` or a path to a TOML file.  With --payload KG one
+    more row: the proposed control carrying KG at the end effector, gains unchanged.
 
-    Example: tdetsm compare sim-two --json
+    Example: tdetsm compare puma --payload 2.15
     """
     values, origin = _overrides(**opts)
-    sc = load_scenario(scenario, values, origin)
     names = None
     if controllers:
         names = [c.strip() for c in controllers.split(",")]
@@ -143,17 +146,97 @@ def compare(scenario, controllers, as_json, **opts):
         if bad:
             raise click.BadParameter(f"unknown controller {bad[0]!r} (one of {', '.join(CONTROLLERS)})",
                                      param_hint="--controllers")
-    console = Console(stderr=True)
-    if as_json:
-        outcomes = run_controllers(sc, names)
-    else:
-        with console.status(f"simulating {sc.name} ..."):
-            outcomes = run_controllers(sc, names)
-    rep = metrics.report(sc, outcomes)
+    with _busy(as_json, f"simulating {scenario} ..."):
+        rep = studies.compare(scenario, values, origin, controllers=names, payload=payload)
     if as_json:
         click.echo(json.dumps(rep))
         return
     report.print_comparison(rep, Console())
+
+
+@cli.command()
+@click.argument("scenario")
+@click.option("--gamma", "gamma_values", metavar="VALUES", help="gamma values: START:STOP:STEP or a list 0,0.2,0.4.")
+@click.option("--beta", "beta_values", metavar="VALUES", help="beta values (one for every joint).")
+@click.option("--m-bar", "m_bar_values", metavar="VALUES", help="Scales of the scenario's M_bar.")
+@click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm", show_default=True)
+@click.option("--duration", type=float, help="Trajectory time to simulate, s.")
+@click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duration, payload, as_json):
+    """One run per value of gamma, beta or an M_bar scale: RMS per column against the value.
+
+    gamma = 0 is the sliding-mode law (33), gamma = 1 Jin's law (32).
+
+    Example: tdetsm sweep scara-circle --gamma 0:1:0.1
+    """
+    given = [(n, v) for n, v in (("gamma", gamma_values), ("beta", beta_values), ("m-bar", m_bar_values)) if v]
+    if len(given) != 1:
+        raise click.UsageError("give exactly one of --gamma, --beta, --m-bar")
+    param, text = given[0]
+    values = studies.parse_values(text, f"--{param}")
+    over, origin = _overrides(duration=duration, payload=payload)
+    with _busy(as_json, f"sweeping {param} over {len(values)} values ..."):
+        rep = studies.sweep(scenario, param, values, over, origin, controller=controller)
+    if as_json:
+        click.echo(json.dumps(rep))
+        return
+    report.print_sweep(rep, Console())
+
+
+@cli.command()
+@click.argument("scenario")
+@click.option("--max-evals", type=click.IntRange(min=2, max=500), default=40, show_default=True,
+              help="Most Hsia runs the fit may take.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+def calibrate(scenario, max_evals, as_json):
+    """Fit the Coulomb friction levels to the paper's Hsia row, then compare every controller.
+
+    Example: tdetsm calibrate puma
+    """
+    with _busy(as_json, f"fitting the friction of {scenario} to the paper's Hsia row ..."):
+        rep = studies.calibrate(scenario, max_evals=max_evals)
+    if as_json:
+        click.echo(json.dumps(rep))
+        return
+    console = Console()
+    report.print_comparison(rep, console)
+    report.print_fit(rep["fit"], console)
+
+
+@cli.command()
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+def reproduce(as_json):
+    """Every table of the paper and the gamma sweeps of Figs. 11 and 15, ours beside the paper's.
+
+    Takes a few minutes.
+
+    Example: tdetsm reproduce
+    """
+    err = Console(stderr=True)
+    progress = None if as_json else (lambda what: err.print(f"[dim]running {what} ...[/dim]"))
+    rep = studies.reproduce(progress=progress)
+    if as_json:
+        click.echo(json.dumps(rep))
+        return
+    report.print_reproduction(rep, Console())
+
+
+class _busy:
+    """A spinner on stderr while a study runs (quiet with --json or when stderr is no terminal)."""
+
+    def __init__(self, quiet: bool, text: str):
+        self.status = None if quiet else Console(stderr=True).status(text)
+
+    def __enter__(self):
+        if self.status is not None:
+            self.status.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        if self.status is not None:
+            self.status.__exit__(*exc)
+        return False
 
 
 @cli.command()

@@ -18,7 +18,11 @@ from .errors import SimulationDiverged
 from .scenarios import UNIT_LABELS, UNITS, Scenario
 from .simulation import SimulationResult
 
-ERROR_DEFINITION = "true joint error q_d - q at the control instants (plant position, not the measurement)"
+ERROR_DEFINITION = {
+    "joint": "true joint error q_d - q at the control instants (plant position, not the measurement)",
+    "cartesian": "true end-effector error: forward kinematics of q_d minus that of the plant's q, "
+                 "at the control instants",
+}
 
 
 def _scaled(values, scale: float) -> list[float | None]:
@@ -49,25 +53,41 @@ def diverged_row(name: str, exc: SimulationDiverged) -> dict:
 def report(scenario: Scenario, outcomes: dict[str, SimulationResult | SimulationDiverged]) -> dict:
     """The comparison of ``outcomes`` (controller name -> result or divergence)."""
     unit = scenario.unit
-    rows = [result_row(o, unit) if isinstance(o, SimulationResult) else diverged_row(name, o)
-            for name, o in outcomes.items()]
-    paper_rms = scenario.paper.get("rms", {})
-    ref = next((r for r in rows if r["controller"] == scenario.proposed and r["rms"]), None)
+    rows = []
+    for key, o in outcomes.items():
+        name, _, mass = key.partition("@")
+        row = result_row(o, unit) if isinstance(o, SimulationResult) else diverged_row(name, o)
+        row["controller"] = name
+        row["payload"] = float(mass) if mass else scenario.payload
+        rows.append(row)
+    paper = scenario.paper
+    paper_rms = paper.get("rms", {})
+    paper_payload = paper.get("payload", {})
+    base = scenario.payload
+    ref = next((r for r in rows if r["controller"] == scenario.proposed and r["rms"]
+                and r["payload"] == base), None)
     paper_ref = paper_rms.get(scenario.proposed)
     for row in rows:
         name = row["controller"]
         row["label"] = controller_label(name)
+        if row["payload"] != base:
+            row["label"] += f", {row['payload']:g} kg payload"
         row["ratio"] = _ratio(row["rms"], ref["rms"] if ref else None)
-        row["paper_rms"] = paper_rms.get(name)
+        if row["payload"] == base:
+            row["paper_rms"] = paper_rms.get(name)
+        elif paper_payload and name == scenario.proposed and row["payload"] == paper_payload["mass"]:
+            row["paper_rms"] = paper_payload["rms"]
+        else:
+            row["paper_rms"] = None
         row["paper_ratio"] = _ratio(row["paper_rms"], paper_ref)
     out = {
         "scenario": scenario.name,
         "unit": UNIT_LABELS[unit],
-        "columns": list(scenario.robot.joint_names),
+        "columns": list(scenario.output.columns),
         "rows": rows,
         "proposed": scenario.proposed,
         "settle_time": scenario.settle_time,
-        "error": ERROR_DEFINITION,
+        "error": ERROR_DEFINITION[scenario.output.space],
         "seed": scenario.seed,
     }
     order = scenario.paper.get("order")
@@ -85,7 +105,7 @@ def _ratio(values, ref) -> list[float] | None:
 
 def order_reproduced(rows: list[dict], order: list[str]) -> bool | None:
     """True when, on every column, the RMS falls strictly in the paper's order (largest first)."""
-    by_name = {r["controller"]: r["rms"] for r in rows}
+    by_name = {r["controller"]: r["rms"] for r in rows if r.get("payload", 0.0) == rows[0].get("payload", 0.0)}
     if any(by_name.get(name) is None for name in order):
         return None
     ncol = len(by_name[order[0]])
@@ -97,6 +117,6 @@ def controller_label(name: str) -> str:
         "hsia": "Hsia (31)",
         "jin": "Jin (32)",
         "smc": "sliding mode (33)",
-        "tsm": "proposed TDE+TSM (13)",
+        "tsm": "proposed (13)",
         "tsm-lpf": "proposed + LPF (35)",
     }.get(name, name)

@@ -19,45 +19,44 @@ def _fmt(x: float | None, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
+def _pair(ours, paper, digits: int = 4) -> str:
+    text = _fmt(ours, digits)
+    return text if paper is None else f"{text} [cyan]/ {_fmt(paper, digits)}[/cyan]"
+
+
 def comparison_table(rep: dict) -> Table:
     cols = rep["columns"]
-    unit = rep["unit"]
     has_paper = any(r.get("paper_rms") for r in rep["rows"])
+    vs = " / paper" if has_paper else ""
     table = Table(
-        title=f"{rep['scenario']}: RMS tracking error ({unit})",
-        caption=(f"{rep['error']}; RMS over the trajectory (t >= 0) and after start-up "
-                 f"(t >= {rep['settle_time']:g} s); x = ratio to {rep['proposed']}"),
-        caption_justify="left",
+        title=f"{rep['scenario']}: RMS tracking error ({rep['unit']})",
+        caption=(f"{rep['error']}.  RMS over the trajectory (t >= 0){vs}; "
+                 f"x = ratio to the {rep['proposed']} row{vs}."),
+        caption_justify="left", min_width=76,
     )
     table.add_column("controller", no_wrap=True)
     for c in cols:
-        table.add_column(f"{c}", justify="right")
+        table.add_column(f"{c}{vs}", justify="right")
     for c in cols:
-        table.add_column(f"x {c}", justify="right")
-    if has_paper:
-        for c in cols:
-            table.add_column(f"paper {c}", justify="right", style="cyan")
-        for c in cols:
-            table.add_column(f"paper x {c}", justify="right", style="cyan")
-    for c in cols:
-        table.add_column(f"{c} t>={rep['settle_time']:g}s", justify="right", style="dim")
+        table.add_column(f"x {c}{vs}", justify="right")
+    none = [None] * len(cols)
     for row in rep["rows"]:
         if row["status"] != "ok":
             table.add_row(row["label"], f"[red]diverged at t = {row['t']:.3f} s[/red]")
             continue
+        paper, paper_ratio = row.get("paper_rms") or none, row.get("paper_ratio") or none
         cells = [row["label"]]
-        cells += [_fmt(x) for x in row["rms"]]
-        cells += [_fmt(x, 3) for x in (row["ratio"] or [None] * len(cols))]
-        if has_paper:
-            cells += [_fmt(x) for x in (row["paper_rms"] or [None] * len(cols))]
-            cells += [_fmt(x, 3) for x in (row["paper_ratio"] or [None] * len(cols))]
-        cells += [_fmt(x) for x in row["rms_after_startup"]]
+        cells += [_pair(x, p) for x, p in zip(row["rms"], paper)]
+        cells += [_pair(x, p, 3) for x, p in zip(row["ratio"] or none, paper_ratio)]
         table.add_row(*cells)
     return table
 
 
 def print_comparison(rep: dict, console: Console) -> None:
     console.print(comparison_table(rep))
+    after = "; ".join(f"{r['label']} " + ", ".join(_fmt(x) for x in r["rms_after_startup"])
+                      for r in rep["rows"] if r["status"] == "ok")
+    console.print(f"[dim]RMS after start-up (t >= {rep['settle_time']:g} s): {after}[/dim]")
     for row in rep["rows"]:
         if row["status"] != "ok":
             console.print(f"[red]{row['label']}: {row['message']}[/red]")
@@ -75,7 +74,7 @@ def print_run(rep: dict, info: dict, console: Console) -> None:
         title=f"{rep['scenario']} with {row['label']}: tracking error ({rep['unit']})",
         caption=(f"{rep['error']}; RMS over t >= 0 and after start-up (t >= "
                  f"{rep['settle_time']:g} s); saturated = control periods at the torque limit"),
-        caption_justify="left",
+        caption_justify="left", min_width=76,
     )
     for name, justify in [("joint", "left"), ("RMS", "right"), (f"RMS t>={rep['settle_time']:g}s", "right"),
                           ("max", "right"), ("torque RMS (N m)", "right"), ("saturated", "right")]:
@@ -111,3 +110,50 @@ def print_robots(rows: list[dict], console: Console) -> None:
         table.add_row(r["name"], ", ".join(r["joints"]), ", ".join(f"{x:g}" for x in r["effort_limit"]),
                       f"{r['mass']:.3f}", ", ".join(r["links"]))
     console.print(table)
+
+
+def print_sweep(rep: dict, console: Console) -> None:
+    cols = rep["columns"]
+    unit = f" ({rep['param_unit']})" if rep["param_unit"] else ""
+    table = Table(title=f"{rep['scenario']}: RMS error ({rep['unit']}) against {rep['param']}{unit}, "
+                        f"controller {rep['controller']}",
+                  caption=f"{rep['error']}.  * best per column; <- best overall "
+                          "(smallest mean of RMS / column minimum).", caption_justify="left",
+                  min_width=76)
+    table.add_column(rep["param"], justify="right")
+    for c in cols:
+        table.add_column(c, justify="right")
+    table.add_column("")
+    for i, v in enumerate(rep["values"]):
+        row = rep["rms"][i]
+        if row is None:
+            table.add_row(f"{v:g}", f"[red]{rep['status'][i]}[/red]")
+            continue
+        cells = [f"{v:g}"]
+        for j, x in enumerate(row):
+            star = rep["best"][j] == v
+            cells.append(f"[bold green]{_fmt(x)} *[/bold green]" if star else _fmt(x))
+        cells.append("[bold]<- best[/bold]" if rep["best_overall"] == v else "")
+        table.add_row(*cells)
+    console.print(table)
+    if "paper_best" in rep:
+        console.print(f"The paper's best {rep['param']}: {rep['paper_best']:g}; ours: {rep['best_overall']:g}")
+
+
+def print_fit(fit: dict, console: Console) -> None:
+    coul = ", ".join(f"{x:.4g}" for x in fit["coulomb"])
+    stat = ", ".join(f"{x:.4g}" for x in fit["static"])
+    res = ", ".join(f"{x:+.2f} %" for x in fit["hsia_residual_percent"])
+    console.print(f"Fitted {fit['fitted']} to {fit['to']} in {fit['evaluations']} runs "
+                  f"({'converged' if fit['converged'] else 'NOT converged'}); Hsia row off by {res}.")
+    console.print("Paste into the scenario's [friction] table:", markup=False)
+    console.print(f"coulomb = [{coul}]\nstatic = [{stat}]", highlight=False, markup=False)
+
+
+def print_reproduction(rep: dict, console: Console) -> None:
+    for t in rep["tables"]:
+        console.rule(t["title"])
+        print_comparison(t, console)
+    for s in rep["sweeps"]:
+        console.rule(s["title"])
+        print_sweep(s, console)

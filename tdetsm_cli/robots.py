@@ -6,7 +6,7 @@ magnitude set by the scenario (the paper uses g = 9.8 m/s^2).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +45,32 @@ class Robot:
     def n(self) -> int:
         """Number of joints."""
         return self.model.nv
+
+
+def with_payload(robot: Robot, mass: float, frame: str = "tool") -> Robot:
+    """A copy of ``robot`` with a point mass of ``mass`` kg at ``frame`` (plant only).
+
+    The mass is added to the inertia of the joint that carries the frame, at the frame's
+    origin (no rotational inertia of its own).
+    """
+    model = robot.model.copy()
+    if not model.existFrame(frame):
+        raise RobotError(f"{robot.urdf}: no frame {frame!r} to attach a payload to")
+    f = model.frames[model.getFrameId(frame)]
+    point = pin.Inertia(float(mass), np.zeros(3), np.zeros((3, 3)))
+    model.inertias[f.parentJoint] = model.inertias[f.parentJoint] + f.placement.act(point)
+    return replace(robot, model=model)
+
+
+def with_armature(robot: Robot, armature: np.ndarray) -> Robot:
+    """A copy of ``robot`` with reflected rotor inertia (kg m^2 per joint) on the diagonal of M.
+
+    Pinocchio's ``model.armature``: for a motor of rotor inertia J_m behind a gear of ratio G,
+    armature = G^2 J_m.
+    """
+    model = robot.model.copy()
+    model.armature = np.array(armature, dtype=float)
+    return replace(robot, model=model)
 
 
 def known_robots() -> list[str]:

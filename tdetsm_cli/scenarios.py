@@ -6,7 +6,7 @@ the plant, sensor, controller and trajectory objects a run needs.  All values in
 the only non-SI inputs are named as such (``positions_deg``), converted here.
 
 A file may start from another with ``extends = "NAME"``: tables merge key by key, the
-child's values win.  Command-line and Python overrides are dotted keys
+child's values win; a table whose ``kind`` the child changes (a trajectory) is replaced whole.  Command-line and Python overrides are dotted keys
 (``{"control.gamma": 0.6}``) applied before validation, so they are checked the same way.
 """
 
@@ -25,12 +25,30 @@ from .disturbance import Constant, Disturbance, Sine, Spring
 from .errors import RobotError, ScenarioError
 from .friction import JointFriction
 from .paths import data_dir
-from .robots import Robot, load_robot, resolve_urdf
+from .robots import Robot, load_robot, resolve_urdf, with_armature, with_payload
 from .sensors import Encoder, encoder_resolution
-from .trajectories import DecayingSine, QuinticSegments
+from .trajectories import DecayingSine, LuChaotic, PlanarCircle, QuinticSegments
 
 UNITS = {"rad": 1.0, "mrad": 1e3, "urad": 1e6, "deg": 180.0 / math.pi, "mdeg": 180e3 / math.pi}
-UNIT_LABELS = {"rad": "rad", "mrad": "1e-3 rad", "urad": "1e-6 rad", "deg": "deg", "mdeg": "1e-3 deg"}
+LENGTH_UNITS = {"m": 1.0, "mm": 1e3, "um": 1e6}
+UNIT_LABELS = {"rad": "rad", "mrad": "1e-3 rad", "urad": "1e-6 rad", "deg": "deg", "mdeg": "1e-3 deg",
+               "m": "m", "mm": "1e-3 m", "um": "1e-6 m"}
+UNITS.update(LENGTH_UNITS)
+
+
+@dataclass(frozen=True)
+class Output:
+    """The space tracking errors are reported in: the joints, or a frame's world position.
+
+    space : "joint" or "cartesian".  columns : joint names, or the world axes ("X", "Y", "Z").
+    frame : the frame whose position is compared (cartesian only), from forward kinematics of
+    the true and of the desired joint positions.  model : the arm's Pinocchio model for that.
+    """
+
+    space: str
+    columns: tuple
+    frame: str | None = None
+    model: Any = None
 
 
 @dataclass(frozen=True)
@@ -58,6 +76,8 @@ class Scenario:
     divergence_error: float  # rad
     paper: dict = field(default_factory=dict)
     raw: dict = field(default_factory=dict)  # the merged, overridden TOML tables
+    output: "Output" = None  # the space errors are reported in
+    payload: float = 0.0  # kg at robot.payload_frame, in the plant only
 
     @property
     def n(self) -> int:
@@ -117,9 +137,11 @@ def _read_toml(path: Path) -> dict:
 
 
 def _merge(base: dict, child: dict) -> dict:
+    """Child over base, table by table; a table whose ``kind`` changes is replaced whole."""
     out = dict(base)
     for key, value in child.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
+        if (isinstance(value, dict) and isinstance(out.get(key), dict)
+                and value.get("kind", out[key].get("kind")) == out[key].get("kind")):
             out[key] = _merge(out[key], value)
         else:
             out[key] = value
@@ -299,7 +321,6 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     rt = _Table(file, "robot", top.get("robot"), origin)
     urdf = rt.string("urdf")
     gravity = rt.number("gravity", 9.81, lo=0.0)
-    rt.done()
     urdf_ref: str | Path = urdf
     if urdf.endswith(".urdf"):
         urdf_ref = (path.parent / urdf) if not Path(urdf).is_absolute() else Path(urdf)
@@ -308,6 +329,23 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     except RobotError as exc:
         raise ScenarioError(f"{file}: robot.urdf: {exc}") from None
     n = robot.n
+    rt.n = n
+    armature = rt.vector("armature", 0.0, lo=0.0)
+    if np.any(armature > 0):
+        robot = with_armature(robot, armature)
+    payload_max = rt.number("payload_max", lo=0.0) if rt.has("payload_max") else math.inf
+    rt.used.add("payload_max")
+    payload = rt.number("payload", 0.0, lo=0.0)
+    if payload > payload_max:
+        raise rt.fail("payload", f"must be in [0, {payload_max:g}] kg (the robot's maximum), got {payload:g}")
+    payload_frame = rt.string("payload_frame", "tool")
+    rt.done()
+    model_robot = robot  # geometry the report's forward kinematics uses
+    if payload > 0:
+        try:
+            robot = with_payload(robot, payload, payload_frame)
+        except RobotError as exc:
+            raise rt.fail("payload_frame", str(exc)) from None
 
     # control (first: the period is needed to check the plant step)
     ct = _Table(file, "control", top.get("control"), origin, n)
@@ -398,12 +436,33 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
 
     # trajectory
     tt = _Table(file, "trajectory", top.get("trajectory"), origin, n)
-    kind = tt.string("kind", choices=["decaying_sine", "quintic"])
+    kind = tt.string("kind", choices=["decaying_sine", "quintic", "circle", "lu"])
+    traj_end = math.inf
     if kind == "decaying_sine":
         trajectory = DecayingSine(amplitude=tt.vector("amplitude"), period=tt.number("period", lo=0.0, lo_open=True))
-        traj_end = math.inf
-    else:
+    elif kind == "quintic":
         trajectory, traj_end = _quintic(tt, n)
+    elif kind == "circle":
+        if n != 2:
+            raise tt.fail("kind", f"a circle needs a 2-joint planar arm, {robot.name} has {n} joints")
+        tt.n = 2
+        trajectory = PlanarCircle(
+            centre=tt.vector("centre"), radius=tt.number("radius", lo=0.0, lo_open=True),
+            period=tt.number("period", lo=0.0, lo_open=True),
+            links=tt.vector("link_lengths", lo=0.0, lo_open=True),
+            elbow=float(tt.string("elbow", "up", choices=["up", "down"]) == "up") * 2.0 - 1.0,
+            phi0=tt.number("start_angle", 0.0))
+        traj_end = trajectory.period
+    else:
+        lu_args = dict(
+            a=tt.number("a"), b=tt.number("b"), c=tt.number("c"),
+            x0=_fixed_vector(tt, "x0", 3), gain=tt.vector("gain"), q0=tt.vector("q0"),
+            time_scale=tt.number("time_scale", lo=0.0, lo_open=True),
+            blend=tt.number("blend", 0.0, lo=0.0))
+        states = tt.get("states")
+        if not (isinstance(states, list) and len(states) == n and all(x in (1, 2, 3) for x in states)):
+            raise tt.fail("states", f"must list, per joint, which Lu state drives it (1, 2 or 3), got {_show(states)}")
+        lu_args["states"] = tuple(x - 1 for x in states)
     tt.done()
 
     # start-up, run, report
@@ -417,15 +476,30 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     seed = run.integer("seed", 1, lo=0)
     run.done()
     _check_multiple(run, "duration", duration, period)
+    if kind == "lu":
+        trajectory = LuChaotic(**lu_args, t_end=duration)
+    _check_joint_limits(file, robot, trajectory, hold, duration, period)
 
     rep = _Table(file, "report", top.get("report", {}), origin)
-    unit = rep.string("unit", "rad", choices=list(UNITS))
+    space = rep.string("space", "joint", choices=["joint", "cartesian"])
+    if space == "cartesian":
+        frame = rep.string("frame", "tool")
+        if not model_robot.model.existFrame(frame):
+            raise rep.fail("frame", f"{robot.name} has no frame {frame!r}")
+        axes = rep.get("axes", ["X", "Y"])
+        if not (isinstance(axes, list) and axes and all(a in ("X", "Y", "Z") for a in axes)):
+            raise rep.fail("axes", f"must list world axes among \"X\", \"Y\", \"Z\", got {_show(axes)}")
+        output = Output(space, tuple(axes), frame, model_robot.model)
+    else:
+        output = Output(space, tuple(robot.joint_names))
+    unit = rep.string("unit", "rad" if space == "joint" else "mm",
+                      choices=list(UNITS) if space == "joint" else list(LENGTH_UNITS))
     settle_time = rep.number("settle_time", 1.0, lo=0.0)
     divergence_error = rep.number("divergence_error", 1.0, lo=0.0, lo_open=True)
     rep.done()
 
     paper = top.get("paper", {})
-    _check_paper(_Table(file, "paper", paper, origin), n)
+    _check_paper(_Table(file, "paper", paper, origin), len(output.columns))
     top.done()
 
     return Scenario(
@@ -434,7 +508,32 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         gains=gains, controllers=tuple(controllers), proposed=proposed, trajectory=trajectory,
         duration=duration, plant_step=step, hold=hold, seed=seed, unit=unit,
         settle_time=settle_time, divergence_error=divergence_error, paper=paper, raw=raw,
+        output=output, payload=payload,
     )
+
+
+def _fixed_vector(t: _Table, key: str, size: int) -> np.ndarray:
+    value = t.get(key)
+    arr = _as_vector(value, size)
+    if arr is None or not isinstance(value, list):
+        raise t.fail(key, f"must be a list of {size} numbers, got {_show(value)}")
+    return arr
+
+
+def _check_joint_limits(file, robot: Robot, trajectory, hold: float, duration: float, period: float) -> None:
+    """Refuse a trajectory that leaves the URDF's joint limits at any control instant."""
+    t = -hold + period * np.arange(int(round((hold + duration) / period)) + 1)
+    q = trajectory.sample(t)[0]
+    if not np.all(np.isfinite(q)):
+        raise ScenarioError(f"{file}: trajectory: not finite (out of the arm's reach?)")
+    low = q < robot.lower[None, :]
+    high = q > robot.upper[None, :]
+    if low.any() or high.any():
+        k, j = np.argwhere(low | high)[0]
+        raise ScenarioError(
+            f"{file}: trajectory: leaves the joint limits of {robot.name}: joint {robot.joint_names[j]} "
+            f"reaches {q[k, j]:.4g} rad at t = {t[k]:.3f} s (limits [{robot.lower[j]:.4g}, "
+            f"{robot.upper[j]:.4g}] rad from the URDF)")
 
 
 def _check_multiple(t: _Table, key: str, value: float, period: float) -> None:
@@ -464,10 +563,20 @@ def _quintic(tt: _Table, n: int) -> tuple[QuinticSegments, float]:
     return QuinticSegments(times=times, positions=positions), float(times[-1])
 
 
-def _check_paper(pt: _Table, n: int) -> None:
+def _check_paper(pt: _Table, ncol: int) -> None:
     pt.string("source", "")
     pt.string("unit", "")
     pt.string("notes", "")
+    if pt.has("best_gamma"):
+        pt.number("best_gamma", lo=0.0, hi=1.0)
+    pt.used.add("best_gamma")
+    payload = pt.get("payload", {})
+    pay = _Table(pt.file, "paper.payload", payload, pt.origin, ncol)
+    if payload:
+        pay.number("mass", lo=0.0)
+        pay.vector("rms", lo=0.0)
+        pay.string("source", "")
+    pay.done()
     order = pt.get("order", [])
     if not (isinstance(order, list) and all(c in CONTROLLERS for c in order)):
         raise pt.fail("order", f"must list controller names, largest error first, got {_show(order)}")
@@ -477,6 +586,6 @@ def _check_paper(pt: _Table, n: int) -> None:
     for c, values in rms.items():
         if c not in CONTROLLERS:
             raise pt.fail("rms", f"unknown controller {c!r}")
-        if not (isinstance(values, list) and all(isinstance(x, (int, float)) for x in values)):
-            raise pt.fail(f"rms.{c}", "must be a list of numbers")
+        if not (isinstance(values, list) and len(values) == ncol and all(isinstance(x, (int, float)) for x in values)):
+            raise pt.fail(f"rms.{c}", f"must be a list of {ncol} numbers (one per column)")
     pt.done()

@@ -38,6 +38,10 @@ class SimulationResult:
     soft : C qd + G + B qd + tau_d at the instants (the TDE-compatible "soft" terms, eq. 39).
     hard : Coulomb/stiction torque, averaged over the period after each instant (eq. 40).
     saturated : (K, n) bool, the commanded torque exceeded the limit.
+    columns, error : the report's space and the true error in it, (K, m): the joint error
+    q_d - q (rad), or the frame's world position from forward kinematics of q_d minus that of
+    q (m).  ``rms`` and ``max_error`` measure ``error``.
+    payload : kg carried at the end effector in the plant.
     """
 
     scenario: str
@@ -60,6 +64,9 @@ class SimulationResult:
     soft: np.ndarray
     hard: np.ndarray
     saturated: np.ndarray
+    columns: tuple = ()
+    error: np.ndarray = None
+    payload: float = 0.0
     wall_time: float = 0.0
     timings: dict = field(default_factory=dict)
 
@@ -83,18 +90,21 @@ class SimulationResult:
         return self.t >= (0.0 if after is None else after) - 1e-12
 
     def rms(self, after: float | None = None) -> np.ndarray:
-        """RMS of the true error per joint, rad, over the trajectory (t >= 0) or t >= after.
+        """RMS of the true error per column (rad or m), over the trajectory (t >= 0) or t >= after.
 
         NaN where the window holds no instant (``after`` beyond the end of the run).
         """
-        e = self.e[self.window(after)]
+        e = self.error[self.window(after)]
         if e.shape[0] == 0:
-            return np.full(self.e.shape[1], np.nan)
+            return np.full(self.error.shape[1], np.nan)
         return np.sqrt(np.mean(e * e, axis=0))
 
     def max_error(self, after: float | None = None) -> np.ndarray:
-        """Largest absolute true error per joint, rad."""
-        return np.max(np.abs(self.e[self.window(after)]), axis=0)
+        """Largest absolute true error per column (rad or m)."""
+        e = self.error[self.window(after)]
+        if e.shape[0] == 0:
+            return np.full(self.error.shape[1], np.nan)
+        return np.max(np.abs(e), axis=0)
 
     def tau_rms(self) -> np.ndarray:
         """RMS of the applied torque per joint over the trajectory, N m."""
@@ -209,11 +219,30 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
         timings["dynamics"] = plant.timings["dynamics"]
         timings["friction"] = plant.timings["friction"]
         timings["bookkeeping"] += plant_total - timings["dynamics"] - timings["friction"]
+    out = sc.output
+    if out.space == "cartesian":
+        error = frame_positions(out, q_des) - frame_positions(out, log["q"])
+    else:
+        error = q_des - log["q"]
     return SimulationResult(
         scenario=sc.name, controller=controller, joint_names=robot.joint_names,
         settle_time=sc.settle_time, t=t, q_des=q_des, qd_des=qd_des, qdd_des=qdd_des,
-        saturated=saturated, wall_time=time.perf_counter() - start, timings=timings, **log,
+        saturated=saturated, columns=out.columns, error=error, payload=sc.payload,
+        wall_time=time.perf_counter() - start, timings=timings, **log,
     )
+
+
+def frame_positions(output, q: np.ndarray) -> np.ndarray:
+    """World position of ``output.frame`` along ``output.columns`` for each row of q, m."""
+    model = output.model
+    data = model.createData()
+    fid = model.getFrameId(output.frame)
+    axes = ["XYZ".index(a) for a in output.columns]
+    x = np.empty((q.shape[0], len(axes)))
+    for k in range(q.shape[0]):
+        pin.forwardKinematics(model, data, q[k])
+        x[k] = pin.updateFramePlacement(model, data, fid).translation[axes]
+    return x
 
 
 def _check(sc: Scenario, robot, tk: float, q: np.ndarray, v: np.ndarray, q_d: np.ndarray) -> None:

@@ -53,7 +53,8 @@ def test_compare_json_rows_and_ratios(tmp_path):
 def test_compare_table_is_readable(tmp_path):
     out = tdetsm("compare", "sim-one", "--duration", "2", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    for text in ("Hsia (31)", "Jin (32)", "proposed TDE+TSM (13)", "1e-3 rad", "true joint error"):
+    for text in ("Hsia (31)", "Jin (32)", "proposed (13)", "1e-3 rad", "true joint error",
+                 "after start-up (t >= 1 s)"):
         assert text in out.stdout, text
 
 
@@ -66,6 +67,14 @@ def test_compare_table_is_readable(tmp_path):
     (["run", "sim-two", "--plant-step", "3e-4"], "--plant-step"),
     (["compare", "sim-two", "--controllers", "hsia,pid"], "--controllers"),
     (["run", "missing.toml"], "missing.toml"),
+    (["run", "puma", "--payload", "3.5"], "--payload"),
+    (["compare", "puma", "--payload", "-1"], "--payload"),
+    (["run", "sim-two", "--duration", "-1"], "--duration"),
+    (["sweep", "sim-two", "--gamma", "0:1.5:0.5"], "--gamma"),
+    (["sweep", "sim-two", "--gamma", "0;1"], "--gamma"),
+    (["sweep", "sim-two"], "--gamma"),
+    (["sweep", "sim-two", "--m-bar", "0,1"], "--m-bar"),
+    (["calibrate", "sim-two"], "paper.rms.hsia"),
 ])
 def test_user_errors_exit_2_with_one_line_and_no_traceback(tmp_path, args, needle):
     out = tdetsm(*args, cwd=tmp_path)
@@ -91,7 +100,8 @@ def test_divergence_exits_1_and_says_when_and_where(tmp_path):
     assert "Traceback" not in out.stderr
 
 
-@pytest.mark.parametrize("command", ["list", "robots", "run", "compare", "bench"])
+@pytest.mark.parametrize("command", ["list", "robots", "run", "compare", "sweep", "calibrate",
+                                     "reproduce", "bench"])
 def test_every_command_has_help_with_an_example(tmp_path, command):
     out = tdetsm(command, "--help", cwd=tmp_path)
     assert out.returncode == 0
@@ -130,3 +140,12 @@ def test_lpf_controller_without_cutoff_is_a_user_error(tmp_path):
     out = tdetsm("run", str(f), "--controller", "tsm-lpf", "--duration", "0.1", cwd=tmp_path)
     assert out.returncode == 2 and "control.lpf_cutoff" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_sweep_json_has_the_documented_shape(tmp_path):
+    out = tdetsm("sweep", "sim-one", "--gamma", "0.5,1", "--duration", "1", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    rep = json.loads(out.stdout)
+    assert rep["scenario"] == "sim-one" and rep["param"] == "gamma" and rep["values"] == [0.5, 1.0]
+    assert rep["columns"] == ["theta"] and len(rep["rms"]) == 2 and len(rep["rms"][0]) == 1
+    assert rep["best_overall"] in (0.5, 1.0) and rep["unit"] == "1e-3 rad"

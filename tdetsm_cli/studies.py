@@ -1,0 +1,205 @@
+"""Studies built from runs: comparisons (with a payload row), parameter sweeps, the friction
+calibration against the paper's Hsia row, and the whole-paper reproduction.
+
+Each returns plain dicts (the ``--json`` shapes); none prints.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from . import metrics
+from .errors import SimulationDiverged, UserInputError
+from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
+from .simulation import run_controllers, simulate
+
+SWEEP_PARAMS = {
+    # option name: (scenario key, how a value becomes the override, unit)
+    "gamma": ("control.gamma", "value", ""),
+    "beta": ("control.beta", "value", "(rad/s^2)/(rad/s)^gamma"),
+    "m-bar": ("control.m_bar", "scale", "x scenario M_bar"),
+}
+
+
+def parse_values(text: str, option: str) -> list[float]:
+    """``"0:1:0.1"`` (start:stop:step, stop included) or ``"0,0.2,0.4"`` -> list of floats."""
+    try:
+        if ":" in text:
+            parts = [float(p) for p in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if not step > 0 or stop < start:
+                raise UserInputError(f"{option} {text}: a range is START:STOP:STEP with STEP > 0 "
+                                     "and STOP >= START")
+            count = int(math.floor((stop - start) / step + 1e-9)) + 1
+            values = [round(start + k * step, 12) for k in range(count)]
+        else:
+            values = [float(p) for p in text.split(",")]
+    except ValueError:
+        raise UserInputError(f"{option} {text!r}: not a range START:STOP:STEP or a list "
+                             "of numbers like 0,0.2,0.4") from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise UserInputError(f"{option} {text!r}: needs at least one finite value")
+    if len(values) > 1000:
+        raise UserInputError(f"{option} {text!r}: {len(values)} values; at most 1000 per sweep")
+    return values
+
+
+def compare(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
+            controllers: list[str] | None = None, payload: float | None = None) -> dict:
+    """The comparison report of a scenario's controllers; with ``payload`` (kg), one more row:
+    the proposed control with that payload in the plant and the gains unchanged (Table 5)."""
+    sc = load_scenario(scenario, overrides, origin)
+    sc_pay = None
+    if payload is not None:
+        over = dict(overrides or {}, **{"robot.payload": payload})
+        sc_pay = load_scenario(scenario, over, dict(origin or {}, **{"robot.payload": "--payload"}))
+    outcomes = run_controllers(sc, controllers)
+    if sc_pay is not None:
+        try:
+            outcomes[f"{sc.proposed}@{payload:g}"] = simulate(sc_pay, sc.proposed)
+        except SimulationDiverged as exc:
+            outcomes[f"{sc.proposed}@{payload:g}"] = exc
+    return metrics.report(sc, outcomes)
+
+
+def sweep(scenario: str, param: str, values: list[float], overrides: dict | None = None,
+          origin: dict | None = None, *, controller: str = "tsm") -> dict:
+    """One run per value of ``param`` (``gamma``, ``beta`` or ``m-bar`` as a scale of M_bar).
+
+    Every value is validated (its scenario loaded) before the first run.  gamma = 0 is the
+    sliding-mode law (33), gamma = 1 Jin's (32).  ``best`` marks, per column, the value with the
+    smallest RMS; ``best_overall`` the value with the smallest mean of RMS / column minimum.
+    """
+    if param not in SWEEP_PARAMS:
+        raise UserInputError(f"unknown sweep parameter {param!r}: one of {', '.join(SWEEP_PARAMS)}")
+    key, how, unit = SWEEP_PARAMS[param]
+    base = load_scenario(scenario, overrides, origin)
+    cases = []
+    for v in values:
+        value: Any = v
+        if how == "scale":
+            if not v > 0:
+                raise UserInputError(f"--{param} {v:g}: an M_bar scale must be > 0")
+            value = (base.gains.m_bar * v).tolist()
+        over = dict(overrides or {}, **{key: value})
+        cases.append(load_scenario(scenario, over, dict(origin or {}, **{key: f"--{param} {v:g}"})))
+    k = UNITS[base.unit]
+    rms, maxes, status = [], [], []
+    for sc in cases:
+        try:
+            r = simulate(sc, controller)
+            rms.append([float(x) * k for x in r.rms()])
+            maxes.append([float(x) * k for x in r.max_error()])
+            status.append("ok")
+        except SimulationDiverged as exc:
+            rms.append(None)
+            maxes.append(None)
+            status.append(f"diverged: {exc}")
+    ok = [i for i, r in enumerate(rms) if r is not None]
+    ncol = len(base.output.columns)
+    best = [min(ok, key=lambda i: rms[i][j]) if ok else None for j in range(ncol)]
+    if ok:
+        mins = [min(rms[i][j] for i in ok) for j in range(ncol)]
+        best_overall = min(ok, key=lambda i: np.mean([rms[i][j] / mins[j] if mins[j] else 0.0
+                                                      for j in range(ncol)]))
+    else:
+        best_overall = None
+    out = {
+        "scenario": base.name, "param": param, "unit": UNIT_LABELS[base.unit],
+        "param_unit": unit, "controller": controller, "columns": list(base.output.columns),
+        "values": list(values), "rms": rms, "max": maxes, "status": status,
+        "best": [None if b is None else values[b] for b in best],
+        "best_overall": None if best_overall is None else values[best_overall],
+        "error": metrics.ERROR_DEFINITION[base.output.space],
+    }
+    if param == "gamma" and "best_gamma" in base.paper:
+        out["paper_best"] = base.paper["best_gamma"]
+    return out
+
+
+def calibrate(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
+              max_evals: int = 40) -> dict:
+    """Fit the joints' Coulomb levels so that Hsia's control matches the paper's Hsia row.
+
+    Hsia's law (31) has no correcting term, so its error is the plainest measure of the
+    plant's friction.  The unknowns are the Coulomb levels F_c (one per joint; the breakaway
+    levels F_s keep their ratio to F_c, viscous friction and everything else stay); the
+    residuals are log(RMS_ours / RMS_paper) of the Hsia row, per column; scipy's
+    least_squares solves it in log F_c.  Then every controller runs with the fitted friction:
+    how close the Jin and proposed rows come to the paper's is the honest test.
+    """
+    from scipy.optimize import least_squares
+
+    sc = load_scenario(scenario, overrides, origin)
+    target = sc.paper.get("rms", {}).get("hsia")
+    if not target:
+        raise UserInputError(f"{sc.path}: paper.rms.hsia: missing: nothing to calibrate against")
+    target = np.array(target, dtype=float)
+    fc0 = sc.friction.coulomb
+    if np.any(fc0 <= 0):
+        raise UserInputError(f"{sc.path}: friction.coulomb: must be > 0 on every joint to be fitted")
+    ratio = sc.friction.static / fc0
+    k = UNITS[sc.unit]
+    history = []
+
+    def with_friction(fc):
+        over = dict(overrides or {}, **{"friction.coulomb": fc.tolist(),
+                                        "friction.static": (fc * ratio).tolist()})
+        return load_scenario(scenario, over, origin)
+
+    def residual(x):
+        fc = np.exp(x)
+        try:
+            rms = simulate(with_friction(fc), "hsia").rms() * k
+        except SimulationDiverged:
+            rms = np.full(target.shape, 1e3) * target
+        history.append((fc.tolist(), rms.tolist()))
+        return np.log(rms / target)
+
+    fit = least_squares(residual, np.log(fc0), diff_step=0.03, xtol=1e-4, ftol=1e-4,
+                        max_nfev=max_evals, bounds=(np.log(fc0) - 5.0, np.log(fc0) + 5.0))
+    fc = np.exp(fit.x)
+    rep = compare(scenario, dict(overrides or {}, **{"friction.coulomb": fc.tolist(),
+                                                    "friction.static": (fc * ratio).tolist()}), origin)
+    rep["fit"] = {
+        "fitted": "friction.coulomb (friction.static = coulomb x its ratio in the file)",
+        "to": "the paper's Hsia row (paper.rms.hsia)",
+        "coulomb": fc.tolist(), "static": (fc * ratio).tolist(),
+        "start": fc0.tolist(), "evaluations": len(history),
+        "hsia_residual_percent": (100.0 * (np.exp(fit.fun) - 1.0)).tolist(),
+        "converged": bool(fit.success),
+    }
+    return rep
+
+
+REPRODUCE = [
+    ("sim-two", "Simulation Two (Sec. 5.2, Fig. 7)", None),
+    ("scara-circle", "Table 2: SCARA circle", None),
+    ("scara-chaotic", "Table 3: SCARA chaotic", None),
+    ("puma", "Tables 4 and 5: PUMA, without and with a 2.15 kg payload", 2.15),
+]
+REPRODUCE_SWEEPS = [("scara-circle", "Fig. 11"), ("scara-chaotic", "Fig. 15")]
+
+
+def reproduce(gammas: list[float] | None = None, progress=None) -> dict:
+    """Every table of the paper and the gamma sweeps of Figs. 11 and 15, ours beside the paper's."""
+    gammas = gammas or [round(0.1 * i, 12) for i in range(11)]
+    tables, sweeps = [], []
+    for name, title, payload in REPRODUCE:
+        if progress:
+            progress(title)
+        rep = compare(name, payload=payload)
+        rep["title"] = title
+        tables.append(rep)
+    for name, fig in REPRODUCE_SWEEPS:
+        if progress:
+            progress(f"{fig}: gamma sweep of {name}")
+        rep = sweep(name, "gamma", gammas)
+        rep["title"] = f"{fig}: RMS against gamma, {name}"
+        sweeps.append(rep)
+    return {"tables": tables, "sweeps": sweeps}
