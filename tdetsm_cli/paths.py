@@ -17,3 +17,26 @@ def data_dir(kind: str) -> Path:
     if packaged.is_dir():
         return packaged
     return _PACKAGE.parent / kind
+
+
+def shipped_names(kind: str, suffix: str) -> list[str]:
+    """Names (file stems) of the shipped ``kind`` files."""
+    return sorted(p.stem for p in data_dir(kind).glob(f"*{suffix}"))
+
+
+def resolve(kind: str, name_or_path: str | Path, suffix: str, error: type[Exception]) -> Path:
+    """A shipped file by name (``"sim-two"``), or a path to a file of that suffix.
+
+    Raises ``error`` naming the missing file, or listing the shipped names.
+    """
+    candidate = Path(name_or_path)
+    if candidate.suffix == suffix or candidate.exists():
+        if not candidate.is_file():
+            raise error(f"{candidate}: no such file")
+        return candidate
+    shipped = data_dir(kind) / f"{name_or_path}{suffix}"
+    if shipped.is_file():
+        return shipped
+    what = {"urdf": "robot", "scenarios": "scenario"}.get(kind, kind)
+    raise error(f"unknown {what} {str(name_or_path)!r}: known {what}s are "
+                f"{', '.join(shipped_names(kind, suffix))}, or give a path to a {suffix} file")

@@ -14,7 +14,7 @@ import pinocchio as pin
 import yourdfpy
 
 from .errors import RobotError
-from .paths import data_dir
+from .paths import resolve, shipped_names
 
 
 @dataclass(frozen=True)
@@ -75,23 +75,12 @@ def with_armature(robot: Robot, armature: np.ndarray) -> Robot:
 
 def known_robots() -> list[str]:
     """Names of the URDFs shipped in ``urdf/``."""
-    return sorted(p.stem for p in data_dir("urdf").glob("*.urdf"))
+    return shipped_names("urdf", ".urdf")
 
 
 def resolve_urdf(name_or_path: str | Path) -> Path:
     """A URDF path from a shipped robot's name or a file path."""
-    candidate = Path(name_or_path)
-    if candidate.suffix == ".urdf" or candidate.exists():
-        if not candidate.is_file():
-            raise RobotError(f"{candidate}: no such URDF file")
-        return candidate
-    shipped = data_dir("urdf") / f"{name_or_path}.urdf"
-    if shipped.is_file():
-        return shipped
-    raise RobotError(
-        f"unknown robot {str(name_or_path)!r}: known robots are {', '.join(known_robots())}, "
-        "or give a path to a .urdf file"
-    )
+    return resolve("urdf", name_or_path, ".urdf", RobotError)
 
 
 def check_urdf(path: Path) -> yourdfpy.URDF:

@@ -24,7 +24,7 @@ from .controllers import CONTROLLERS, Gains
 from .disturbance import Constant, Disturbance, Sine, Spring
 from .errors import RobotError, ScenarioError
 from .friction import JointFriction
-from .paths import data_dir
+from .paths import data_dir, resolve, shipped_names
 from .robots import Robot, load_robot, resolve_urdf, with_armature, with_payload
 from .sensors import Encoder, encoder_resolution
 from .trajectories import DecayingSine, LuChaotic, PlanarCircle, QuinticSegments
@@ -94,7 +94,7 @@ class Scenario:
 
 
 def scenario_names() -> list[str]:
-    return sorted(p.stem for p in data_dir("scenarios").glob("*.toml"))
+    return shipped_names("scenarios", ".toml")
 
 
 def list_scenarios() -> list[tuple[str, str]]:
@@ -112,18 +112,7 @@ def list_scenarios() -> list[tuple[str, str]]:
 
 
 def resolve_scenario(name_or_path: str | Path) -> Path:
-    candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" or candidate.exists():
-        if not candidate.is_file():
-            raise ScenarioError(f"{candidate}: no such scenario file")
-        return candidate
-    shipped = data_dir("scenarios") / f"{name_or_path}.toml"
-    if shipped.is_file():
-        return shipped
-    raise ScenarioError(
-        f"unknown scenario {str(name_or_path)!r}: known scenarios are "
-        f"{', '.join(scenario_names())}, or give a path to a .toml file"
-    )
+    return resolve("scenarios", name_or_path, ".toml", ScenarioError)
 
 
 def _read_toml(path: Path) -> dict:
