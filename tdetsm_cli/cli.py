@@ -264,15 +264,16 @@ def bench(scenarios, controller, duration, as_json):
         prof = _simulate(sc, controller, profile=True)
         total = sum(prof.timings.values())
         simulated = sc.hold + sc.duration
-        steps = int(round(simulated / sc.plant_step))
+        periods = len(res.t)
         rows.append({
-            "scenario": sc.name, "controller": controller, "plant_steps": steps,
-            "simulated": simulated, "wall": wall, "realtime_factor": simulated / wall,
-            "steps_per_s": steps / wall, "check_rms": res.rms().tolist(),
+            "name": sc.name, "controller": controller, "integrator": sc.integrator,
+            "plant_step": sc.plant_step, "plant_steps": int(round(simulated / sc.plant_step)),
+            "sim_seconds": simulated, "wall_seconds": wall, "realtime_factor": simulated / wall,
+            "controller_us_per_step": 1e6 * prof.timings["controller"] / periods,
             "shares": {k: v / total for k, v in prof.timings.items()},
         })
     if as_json:
-        click.echo(json.dumps({"bench": rows}))
+        click.echo(json.dumps({"cases": rows}))
         return
     report.print_bench(rows, Console())
 

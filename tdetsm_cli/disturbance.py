@@ -55,7 +55,9 @@ class Disturbance:
     terms: tuple = ()
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        total = np.zeros_like(q)
-        for term in self.terms:
+        if not self.terms:
+            return np.zeros_like(q)
+        total = self.terms[0].torque(t, q, v)
+        for term in self.terms[1:]:
             total = total + term.torque(t, q, v)
         return total

@@ -50,6 +50,10 @@ class JointFriction:
     static: np.ndarray
     stribeck_velocity: np.ndarray
 
+    def __post_init__(self):
+        # whether any joint's breakaway level is above its sliding level (else F(v) = F_c)
+        object.__setattr__(self, "has_stribeck", bool(np.any(self.static > self.coulomb)))
+
     @classmethod
     def none(cls, n: int) -> "JointFriction":
         z = np.zeros(n)
@@ -57,6 +61,8 @@ class JointFriction:
 
     def sliding_level(self, v: np.ndarray) -> np.ndarray:
         """Dry-friction level of a sliding joint at speed v (Stribeck curve), N m."""
+        if not self.has_stribeck:
+            return self.coulomb
         x = np.asarray(v) / self.stribeck_velocity
         return self.coulomb + (self.static - self.coulomb) * np.exp(-x * x)
 

@@ -89,16 +89,18 @@ def print_run(rep: dict, info: dict, console: Console) -> None:
 
 def print_bench(rows: list[dict], console: Console) -> None:
     table = Table(title="tdetsm bench: simulated seconds per wall second, and where the time goes",
-                  caption="shares from a second, instrumented run of the same scenario",
-                  caption_justify="left")
-    for name in ["scenario", "controller", "plant steps", "simulated s", "wall s", "real-time x",
-                 "steps/s", "dynamics", "friction", "controller", "sensor", "bookkeeping"]:
-        table.add_column(name, justify="left" if name in ("scenario", "controller") else "right")
+                  caption="shares from a second, instrumented run of the same case; controller "
+                          "us = the controller's own cost per control step", caption_justify="left")
+    parts = ("dynamics", "friction", "controller", "sensor", "bookkeeping")
+    for name in ("case", "integrator", "plant step", "sim s", "wall s", "real-time x",
+                 "controller us") + parts:
+        table.add_column(name, justify="left" if name in ("case", "integrator") else "right")
     for r in rows:
         share = r["shares"]
-        table.add_row(r["scenario"], r["controller"], f"{r['plant_steps']:,}", f"{r['simulated']:g}",
-                      f"{r['wall']:.2f}", f"{r['realtime_factor']:.2f}", f"{r['steps_per_s']:,.0f}",
-                      *(f"{100 * share[k]:.0f} %" for k in ("dynamics", "friction", "controller", "sensor", "bookkeeping")))
+        table.add_row(f"{r['name']} {r['controller']}", r["integrator"], f"{r['plant_step']:g}",
+                      f"{r['sim_seconds']:g}", f"{r['wall_seconds']:.2f}", f"{r['realtime_factor']:.1f}",
+                      f"{r['controller_us_per_step']:.1f}",
+                      *(f"{100 * share.get(k, 0.0):.0f} %" for k in parts))
     console.print(table)
 
 

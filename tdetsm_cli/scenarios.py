@@ -78,6 +78,7 @@ class Scenario:
     raw: dict = field(default_factory=dict)  # the merged, overridden TOML tables
     output: "Output" = None  # the space errors are reported in
     payload: float = 0.0  # kg at robot.payload_frame, in the plant only
+    integrator: str = "rk4-events"  # "rk4-events" (eventplant.py) or "moreau" (first order, plant.py)
 
     @property
     def n(self) -> int:
@@ -362,7 +363,9 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
 
     # plant
     pt = _Table(file, "plant", top.get("plant", {}), origin)
-    step = pt.number("step", period / 10.0, lo=0.0, lo_open=True)
+    integrator = pt.string("integrator", "rk4-events", choices=["rk4-events", "moreau"])
+    step = pt.number("step", period if integrator == "rk4-events" else period / 10.0,
+                     lo=0.0, lo_open=True)
     ratio = period / step
     if step > period or abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise pt.fail("step", f"must divide control.period = {period:g} s, got {step:g} s")
@@ -497,7 +500,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         gains=gains, controllers=tuple(controllers), proposed=proposed, trajectory=trajectory,
         duration=duration, plant_step=step, hold=hold, seed=seed, unit=unit,
         settle_time=settle_time, divergence_error=divergence_error, paper=paper, raw=raw,
-        output=output, payload=payload,
+        output=output, payload=payload, integrator=integrator,
     )
 
 

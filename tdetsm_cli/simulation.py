@@ -21,6 +21,7 @@ import pinocchio as pin
 from .controllers import CONTROLLERS, TDEController, gains_for
 from .errors import ScenarioError, SimulationDiverged, UserInputError
 from .friction import FrictionSolveError
+from .eventplant import EventPlant
 from .plant import Plant
 from .scenarios import Scenario
 
@@ -151,7 +152,8 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
         raise ScenarioError(f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it")
     gains = gains_for(controller, sc.gains)
     ctrl = TDEController(gains)
-    plant = Plant(robot, sc.friction, sc.disturbance, sc.plant_step)
+    make_plant = EventPlant if sc.integrator == "rk4-events" else Plant
+    plant = make_plant(robot, sc.friction, sc.disturbance, sc.plant_step)
     rng = np.random.default_rng(sc.seed if seed is None else seed)
     t = control_instants(sc)
     K = t.shape[0]

@@ -111,8 +111,10 @@ def test_every_command_has_help_with_an_example(tmp_path, command):
 def test_bench_prints_figures(tmp_path):
     out = tdetsm("bench", "sim-one", "--duration", "1", "--json", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    (row,) = json.loads(out.stdout)["bench"]
-    assert row["realtime_factor"] > 0 and abs(sum(row["shares"].values()) - 1.0) < 1e-9
+    (row,) = json.loads(out.stdout)["cases"]
+    assert row["name"] == "sim-one" and row["sim_seconds"] == 1.0
+    assert row["realtime_factor"] == pytest.approx(row["sim_seconds"] / row["wall_seconds"], rel=1e-12)
+    assert row["controller_us_per_step"] > 0 and abs(sum(row["shares"].values()) - 1.0) < 1e-9
 
 
 def test_robots_lists_the_four_urdfs(tmp_path):

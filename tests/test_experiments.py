@@ -5,10 +5,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tdetsm_cli import ScenarioError, UserInputError, load_scenario, simulate
+from tdetsm_cli import ScenarioError, UserInputError, load_scenario, metrics, simulate
 from tdetsm_cli.robots import load_robot, with_payload
 from tdetsm_cli.simulation import frame_positions
-from tdetsm_cli.studies import calibrate, compare, parse_values, sweep
+from tdetsm_cli.studies import calibrate, parse_values, sweep
 
 
 def central(f, t, dt):
@@ -121,9 +121,15 @@ def test_bad_sweep_values_are_refused(text):
 
 
 @pytest.fixture(scope="module")
-def tables():
-    return {name: compare(name, payload=2.15 if name == "puma" else None)
-            for name in ("scara-circle", "scara-chaotic", "puma")}
+def tables(default_runs):
+    """The comparison reports of Tables 2-4 (shared runs), Table 5's payload row added."""
+    out = {}
+    for name in ("scara-circle", "scara-chaotic", "puma"):
+        outcomes = dict(default_runs[name])
+        if name == "puma":
+            outcomes["tsm@2.15"] = simulate(load_scenario("puma", {"robot.payload": 2.15}), "tsm")
+        out[name] = metrics.report(load_scenario(name), outcomes)
+    return out
 
 
 @pytest.mark.parametrize("name, table", [("scara-circle", 2), ("scara-chaotic", 3), ("puma", 4)])

@@ -62,7 +62,8 @@ def test_sim_two_has_the_papers_numbers():
 
 def test_minimal_file_loads_with_defaults(tmp_path):
     sc = load_scenario(write(tmp_path, SIM_TWO))
-    assert sc.plant_step == pytest.approx(1e-4) and sc.substeps == 10
+    # the default plant: RK4 between friction events, one step per control period
+    assert sc.integrator == "rk4-events" and sc.plant_step == 1e-3 and sc.substeps == 1
     assert sc.hold == 0.0 and sc.duration == 1.0
     assert np.all(np.isfinite(sc.torque_limit))  # "urdf" by default
 

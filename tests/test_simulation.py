@@ -4,14 +4,13 @@ import numpy as np
 import pytest
 
 from tdetsm_cli import SimulationDiverged, load_scenario, simulate
-from tdetsm_cli.simulation import run_controllers
 
 
 @pytest.fixture(scope="module")
-def sim_two():
-    """The full Simulation Two (30 s) with the paper's three controllers, once."""
-    sc = load_scenario("sim-two")
-    out = run_controllers(sc, ["hsia", "jin", "tsm"])
+def sim_two(default_runs):
+    """The full Simulation Two (30 s) with the paper's three controllers, once per session."""
+    out = default_runs["sim-two"]
+    assert set(out) == {"hsia", "jin", "tsm"}
     assert all(not isinstance(r, Exception) for r in out.values())
     return out
 
