@@ -49,6 +49,7 @@ class EventPlant:
         n = robot.n
         self.n = n
         self.decider = FrictionSolver(friction, DECIDE_STEP)
+        self.dry = friction.static > 0.0  # joints with dry friction (the others have no events)
         self.profile = False
         self.timings = {"dynamics": 0.0, "friction": 0.0}
         self.events = 0
@@ -150,7 +151,8 @@ class EventPlant:
 
     def _triggered(self, q, v, stuck, sigma, k_end) -> np.ndarray:
         """Joints whose mode is no longer consistent at a step's end state."""
-        slid_through = (~stuck) & (v * sigma < 0.0)
+        # a joint without dry friction passes through v = 0 smoothly: no event for it
+        slid_through = (~stuck) & self.dry & (v * sigma < 0.0)
         if not stuck.any():
             return slid_through
         lam = k_end[1]
@@ -237,7 +239,7 @@ class EventPlant:
             self.events += 1
             if self.profile:
                 fric += clock() - ce
-            if events > MAX_EVENTS:
+            if events > MAX_EVENTS and t_end - t > 1e-9 * T:
                 q, v, stuck, d_rest, f_rest = self._fallback(t, t_end, q, v, tau)
                 dry += f_rest
                 dist += d_rest

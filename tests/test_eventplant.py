@@ -132,3 +132,23 @@ def test_event_rk4_is_the_limit_of_the_moreau_scheme():
     assert np.max(np.abs(ref - fine)) < 1e-7 * np.ptp(ref)
     errs = [np.max(np.abs(_stick_slip(Plant, s) - ref)) for s in (4, 8, 16)]
     assert errs[0] > 1.6 * errs[1] > 1.6 * 1.6 * errs[2], errs
+
+
+def test_fallback_to_moreau_keeps_the_physics(monkeypatch):
+    """With the event budget at zero every event hands the rest of its period to the Moreau
+    scheme: the Coulomb stop still ends exactly at rest, near v0^2 / (2 F_c) (within the
+    fallback's first-order error, 1e-5 m at 10 us steps), and then holds bit for bit."""
+    import tdetsm_cli.eventplant as ev
+
+    monkeypatch.setattr(ev, "MAX_EVENTS", 0)
+    p = EventPlant(load_robot("single_arm", gravity=0.0), fr(0.0, 5.0, 5.0), Disturbance(), L)
+    v0 = 2.0025  # stops at t = v0 / F_c = 0.4005 s, inside a period
+    p.reset(np.zeros(1), np.array([v0]), 0.0)
+    for _ in range(500):
+        p.advance(np.zeros(1), 1)
+    assert p.fallbacks >= 1 and p.v[0] == 0.0
+    assert p.q[0] == pytest.approx(v0 * v0 / (2 * 5.0), rel=0, abs=1e-5)
+    q = p.q[0]
+    for _ in range(100):
+        p.advance(np.array([4.0]), 1)
+        assert p.q[0] == q
