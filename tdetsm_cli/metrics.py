@@ -84,6 +84,7 @@ def report(scenario: Scenario, outcomes: dict[str, SimulationResult | Simulation
         "scenario": scenario.name,
         "unit": UNIT_LABELS[unit],
         "columns": list(scenario.output.columns),
+        "joints": list(scenario.robot.joint_names),
         "rows": rows,
         "proposed": scenario.proposed,
         "settle_time": scenario.settle_time,

@@ -70,19 +70,20 @@ def print_comparison(rep: dict, console: Console) -> None:
 
 def print_run(rep: dict, info: dict, console: Console) -> None:
     row = rep["rows"][0]
+    after = f"RMS t>={rep['settle_time']:g}s"
     table = Table(
         title=f"{rep['scenario']} with {row['label']}: tracking error ({rep['unit']})",
-        caption=(f"{rep['error']}; RMS over t >= 0 and after start-up (t >= "
-                 f"{rep['settle_time']:g} s); saturated = control periods at the torque limit"),
+        caption=f"{rep['error']}; RMS over t >= 0 and after start-up (t >= {rep['settle_time']:g} s)",
         caption_justify="left", min_width=76,
     )
-    for name, justify in [("joint", "left"), ("RMS", "right"), (f"RMS t>={rep['settle_time']:g}s", "right"),
-                          ("max", "right"), ("torque RMS (N m)", "right"), ("saturated", "right")]:
+    for name, justify in [("", "left"), ("RMS", "right"), (after, "right"), ("max", "right")]:
         table.add_column(name, justify=justify)
     for j, c in enumerate(rep["columns"]):
-        table.add_row(c, _fmt(row["rms"][j]), _fmt(row["rms_after_startup"][j]), _fmt(row["max"][j]),
-                      _fmt(row["tau_rms"][j]), str(row["saturation_count"][j]))
+        table.add_row(c, _fmt(row["rms"][j]), _fmt(row["rms_after_startup"][j]), _fmt(row["max"][j]))
     console.print(table)
+    torques = ", ".join(f"{name} {_fmt(x)} N m ({n} saturated)" for name, x, n in
+                        zip(rep["joints"], row["tau_rms"], row["saturation_count"]))
+    console.print(f"torque RMS (control periods at the torque limit): {torques}")
     console.print(f"simulated {info['simulated']:g} s in {info['wall']:.2f} s wall "
                   f"(real-time factor {info['simulated'] / info['wall']:.1f}), seed {rep['seed']}")
 

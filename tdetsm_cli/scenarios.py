@@ -470,7 +470,8 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     _check_multiple(run, "duration", duration, period)
     if kind == "lu":
         trajectory = LuChaotic(**lu_args, t_end=duration)
-    _check_joint_limits(file, robot, trajectory, hold, duration, period)
+    _check_joint_limits(file, robot, trajectory, hold, duration, period,
+                        {k: v for k, v in origin.items() if k.startswith(("trajectory.", "run.", "startup."))})
 
     rep = _Table(file, "report", top.get("report", {}), origin)
     space = rep.string("space", "joint", choices=["joint", "cartesian"])
@@ -512,8 +513,10 @@ def _fixed_vector(t: _Table, key: str, size: int) -> np.ndarray:
     return arr
 
 
-def _check_joint_limits(file, robot: Robot, trajectory, hold: float, duration: float, period: float) -> None:
-    """Refuse a trajectory that leaves the URDF's joint limits at any control instant."""
+def _check_joint_limits(file, robot: Robot, trajectory, hold: float, duration: float, period: float,
+                        options: dict[str, str]) -> None:
+    """Refuse a trajectory that leaves the URDF's joint limits at any control instant; name
+    the command-line options that shaped it, if any."""
     t = -hold + period * np.arange(int(round((hold + duration) / period)) + 1)
     q = trajectory.sample(t)[0]
     if not np.all(np.isfinite(q)):
@@ -525,7 +528,8 @@ def _check_joint_limits(file, robot: Robot, trajectory, hold: float, duration: f
         raise ScenarioError(
             f"{file}: trajectory: leaves the joint limits of {robot.name}: joint {robot.joint_names[j]} "
             f"reaches {q[k, j]:.4g} rad at t = {t[k]:.3f} s (limits [{robot.lower[j]:.4g}, "
-            f"{robot.upper[j]:.4g}] rad from the URDF)")
+            f"{robot.upper[j]:.4g}] rad from the URDF)"
+            + (f" with {', '.join(sorted(set(options.values())))}" if options else ""))
 
 
 def _check_multiple(t: _Table, key: str, value: float, period: float) -> None:
