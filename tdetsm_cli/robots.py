@@ -9,9 +9,17 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import contextlib
+import logging
+import os
+import sys
+from xml.etree import ElementTree
+
 import numpy as np
 import pinocchio as pin
 import yourdfpy
+
+logging.getLogger("yourdfpy").setLevel(logging.ERROR)  # its warnings are ours to report, once
 
 from .errors import RobotError
 from .paths import resolve, shipped_names
@@ -83,8 +91,28 @@ def resolve_urdf(name_or_path: str | Path) -> Path:
     return resolve("urdf", name_or_path, ".urdf", RobotError)
 
 
+@contextlib.contextmanager
+def _stderr_silenced():
+    """Send file descriptor 2 to /dev/null for the block (C++ libraries write there)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
 def check_urdf(path: Path) -> yourdfpy.URDF:
     """Parse and validate a URDF with yourdfpy (meshes are not needed and not loaded)."""
+    try:  # strict XML first: yourdfpy would recover from broken XML, and Pinocchio print to stderr
+        ElementTree.parse(path)
+    except ElementTree.ParseError as exc:
+        raise RobotError(f"{path}: not valid XML ({exc})") from None
+    except OSError as exc:
+        raise RobotError(f"{path}: cannot be read ({exc.strerror})") from None
     try:
         urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
                                   load_collision_meshes=False)
@@ -119,7 +147,8 @@ def load_robot(name_or_path: str | Path, *, gravity: float = 9.81) -> Robot:
     path = resolve_urdf(name_or_path)
     check_urdf(path)
     try:
-        model = pin.buildModelFromUrdf(str(path))
+        with _stderr_silenced():  # urdfdom prints its own parse errors; ours is one line
+            model = pin.buildModelFromUrdf(str(path))
     except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError on bad XML
         raise RobotError(f"{path}: cannot be loaded as a URDF ({exc})") from None
     if model.nv == 0:

@@ -145,7 +145,10 @@ def _read_merged(path: Path, seen: set) -> dict:
         return raw
     if not isinstance(parent, str):
         raise ScenarioError(f"{path}: extends: must be a scenario name or path, got {parent!r}")
-    parent_path = resolve_scenario(parent if not parent.endswith(".toml") else path.parent / parent)
+    try:
+        parent_path = resolve_scenario(parent if not parent.endswith(".toml") else path.parent / parent)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: extends: {exc}") from None
     key = parent_path.resolve()
     if key in seen:
         raise ScenarioError(f"{path}: extends: {parent!r} extends itself in a loop")

@@ -151,3 +151,18 @@ def test_sweep_json_has_the_documented_shape(tmp_path):
     assert rep["scenario"] == "sim-one" and rep["param"] == "gamma" and rep["values"] == [0.5, 1.0]
     assert rep["columns"] == ["theta"] and len(rep["rms"]) == 2 and len(rep["rms"][0]) == 1
     assert rep["best_overall"] in (0.5, 1.0) and rep["unit"] == "1e-3 rad"
+
+
+@pytest.mark.parametrize("urdf, needle", [
+    ("<robot name='x'><link name='a'/>", "not valid XML"),
+    ("<?xml version='1.0'?><robot name='x'><link name='a'/></robot>", "no movable joint"),
+    ("<?xml version='1.0'?><robot name='x'><link name='a'/><joint name='j' type='revolute'>"
+     "<parent link='a'/><child link='zz'/><axis xyz='0 0 1'/>"
+     "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>", "bad.urdf"),
+])
+def test_bad_urdf_is_one_line(tmp_path, urdf, needle):
+    (tmp_path / "bad.urdf").write_text(urdf)
+    (tmp_path / "s.toml").write_text('extends = "sim-one"\n[robot]\nurdf = "bad.urdf"\n')
+    out = tdetsm("run", str(tmp_path / "s.toml"), cwd=tmp_path)
+    assert out.returncode == 2 and needle in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1, out.stderr
