@@ -39,6 +39,9 @@ class Numbers(click.ParamType):
 
 NUMBERS = Numbers()
 
+WORKERS = click.option("--workers", type=click.IntRange(min=1), default=None,
+                       help="Worker processes for the runs (default: the machine's cores).")
+
 
 def _overrides(**options) -> tuple[dict, dict]:
     keys = {"gamma": ("control.gamma", "--gamma"), "beta": ("control.beta", "--beta"),
@@ -129,8 +132,9 @@ def run(scenario, controller, as_json, **opts):
 @cli.command()
 @click.argument("scenario")
 @click.option("--controllers", help="Comma-separated rows (default: the scenario's control.controllers).")
+@WORKERS
 @scenario_options
-def compare(scenario, controllers, as_json, payload, **opts):
+def compare(scenario, controllers, workers, as_json, payload, **opts):
     """Compare the controllers on the same plant: RMS error per joint, beside the paper's.
 
     SCENARIO is a name from `tdetsm list` or a path to a TOML file.  With --payload KG one
@@ -147,7 +151,8 @@ def compare(scenario, controllers, as_json, payload, **opts):
             raise click.BadParameter(f"unknown controller {bad[0]!r} (one of {', '.join(CONTROLLERS)})",
                                      param_hint="--controllers")
     with _busy(as_json, f"simulating {scenario} ..."):
-        rep = studies.compare(scenario, values, origin, controllers=names, payload=payload)
+        rep = studies.compare(scenario, values, origin, controllers=names, payload=payload,
+                              workers=workers)
     if as_json:
         click.echo(json.dumps(rep))
         return
@@ -162,8 +167,10 @@ def compare(scenario, controllers, as_json, payload, **opts):
 @click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm", show_default=True)
 @click.option("--duration", type=float, help="Trajectory time to simulate, s.")
 @click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only).")
+@WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
-def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duration, payload, as_json):
+def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duration, payload, workers,
+          as_json):
     """One run per value of gamma, beta or an M_bar scale: RMS per column against the value.
 
     gamma = 0 is the sliding-mode law (33), gamma = 1 Jin's law (32).
@@ -177,7 +184,8 @@ def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duratio
     values = studies.parse_values(text, f"--{param}")
     over, origin = _overrides(duration=duration, payload=payload)
     with _busy(as_json, f"sweeping {param} over {len(values)} values ..."):
-        rep = studies.sweep(scenario, param, values, over, origin, controller=controller)
+        rep = studies.sweep(scenario, param, values, over, origin, controller=controller,
+                            workers=workers)
     if as_json:
         click.echo(json.dumps(rep))
         return
@@ -205,17 +213,18 @@ def calibrate(scenario, max_evals, as_json):
 
 
 @cli.command()
+@WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
-def reproduce(as_json):
+def reproduce(workers, as_json):
     """Every table of the paper and the gamma sweeps of Figs. 11 and 15, ours beside the paper's.
 
     Takes a few minutes.
 
     Example: tdetsm reproduce
     """
-    err = Console(stderr=True)
-    progress = None if as_json else (lambda what: err.print(f"[dim]running {what} ...[/dim]"))
-    rep = studies.reproduce(progress=progress)
+    with _busy(as_json, f"running every table and sweep of the paper on {workers or 'all'} "
+                        "worker processes ..."):
+        rep = studies.reproduce(workers=workers)
     if as_json:
         click.echo(json.dumps(rep))
         return

@@ -24,3 +24,10 @@ class SimulationDiverged(TdetsmError):
         super().__init__(message)
         self.t = t
         self.joint = joint
+
+    def __reduce__(self):  # picklable, so that worker processes can report it
+        return (_rebuild_diverged, (str(self), self.t, self.joint))
+
+
+def _rebuild_diverged(message: str, t: float, joint: int | None) -> SimulationDiverged:
+    return SimulationDiverged(message, t=t, joint=joint)

@@ -7,6 +7,9 @@ Each returns plain dicts (the ``--json`` shapes); none prints.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
@@ -14,7 +17,7 @@ import numpy as np
 from . import metrics
 from .errors import SimulationDiverged, UserInputError
 from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
-from .simulation import run_controllers, simulate
+from .simulation import SimulationResult, simulate
 
 SWEEP_PARAMS = {
     # option name: (scenario key, how a value becomes the override, unit)
@@ -49,37 +52,65 @@ def parse_values(text: str, option: str) -> list[float]:
     return values
 
 
-def compare(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
-            controllers: list[str] | None = None, payload: float | None = None) -> dict:
-    """The comparison report of a scenario's controllers; with ``payload`` (kg), one more row:
-    the proposed control with that payload in the plant and the gains unchanged (Table 5)."""
+def default_workers() -> int:
+    """Worker processes by default: the machine's cores."""
+    return os.cpu_count() or 1
+
+
+def _run_task(task: tuple) -> SimulationResult | SimulationDiverged:
+    path, overrides, controller = task
+    try:
+        return simulate(load_scenario(path, overrides), controller)
+    except SimulationDiverged as exc:
+        return exc
+
+
+def run_tasks(tasks: list[tuple], workers: int | None = None) -> list:
+    """Run (scenario path, overrides, controller) tasks, in order, on ``workers`` processes.
+
+    Each run is independent and deterministic, so the results are the same whatever the
+    number of workers.  A divergence comes back as its ``SimulationDiverged``.
+    """
+    workers = default_workers() if workers is None else workers
+    if workers <= 1 or len(tasks) <= 1:
+        return [_run_task(t) for t in tasks]
+    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
+                             mp_context=get_context("spawn")) as pool:
+        return list(pool.map(_run_task, tasks))
+
+
+def _compare_tasks(scenario, overrides, origin, controllers, payload):
+    """The validated scenario and the runs of its comparison (the payload row last)."""
     sc = load_scenario(scenario, overrides, origin)
-    sc_pay = None
+    path = str(sc.path.resolve())
+    keys, tasks = [], []
+    for name in controllers or sc.controllers:
+        keys.append(name)
+        tasks.append((path, dict(overrides or {}), name))
     if payload is not None:
         over = dict(overrides or {}, **{"robot.payload": payload})
-        sc_pay = load_scenario(scenario, over, dict(origin or {}, **{"robot.payload": "--payload"}))
-    outcomes = run_controllers(sc, controllers)
-    if sc_pay is not None:
-        try:
-            outcomes[f"{sc.proposed}@{payload:g}"] = simulate(sc_pay, sc.proposed)
-        except SimulationDiverged as exc:
-            outcomes[f"{sc.proposed}@{payload:g}"] = exc
-    return metrics.report(sc, outcomes)
+        load_scenario(scenario, over, dict(origin or {}, **{"robot.payload": "--payload"}))
+        keys.append(f"{sc.proposed}@{payload:g}")
+        tasks.append((path, over, sc.proposed))
+    return sc, keys, tasks
 
 
-def sweep(scenario: str, param: str, values: list[float], overrides: dict | None = None,
-          origin: dict | None = None, *, controller: str = "tsm") -> dict:
-    """One run per value of ``param`` (``gamma``, ``beta`` or ``m-bar`` as a scale of M_bar).
+def compare(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
+            controllers: list[str] | None = None, payload: float | None = None,
+            workers: int | None = None) -> dict:
+    """The comparison report of a scenario's controllers; with ``payload`` (kg), one more row:
+    the proposed control with that payload in the plant and the gains unchanged (Table 5)."""
+    sc, keys, tasks = _compare_tasks(scenario, overrides, origin, controllers, payload)
+    return metrics.report(sc, dict(zip(keys, run_tasks(tasks, workers))))
 
-    Every value is validated (its scenario loaded) before the first run.  gamma = 0 is the
-    sliding-mode law (33), gamma = 1 Jin's (32).  ``best`` marks, per column, the value with the
-    smallest RMS; ``best_overall`` the value with the smallest mean of RMS / column minimum.
-    """
+
+def _sweep_tasks(scenario, param, values, overrides, origin, controller):
     if param not in SWEEP_PARAMS:
         raise UserInputError(f"unknown sweep parameter {param!r}: one of {', '.join(SWEEP_PARAMS)}")
-    key, how, unit = SWEEP_PARAMS[param]
+    key, how, _ = SWEEP_PARAMS[param]
     base = load_scenario(scenario, overrides, origin)
-    cases = []
+    path = str(base.path.resolve())
+    tasks = []
     for v in values:
         value: Any = v
         if how == "scale":
@@ -87,19 +118,24 @@ def sweep(scenario: str, param: str, values: list[float], overrides: dict | None
                 raise UserInputError(f"--{param} {v:g}: an M_bar scale must be > 0")
             value = (base.gains.m_bar * v).tolist()
         over = dict(overrides or {}, **{key: value})
-        cases.append(load_scenario(scenario, over, dict(origin or {}, **{key: f"--{param} {v:g}"})))
+        load_scenario(scenario, over, dict(origin or {}, **{key: f"--{param} {v:g}"}))  # validate
+        tasks.append((path, over, controller))
+    return base, tasks
+
+
+def _sweep_report(base: Scenario, param: str, values: list[float], controller: str,
+                  outcomes: list) -> dict:
     k = UNITS[base.unit]
     rms, maxes, status = [], [], []
-    for sc in cases:
-        try:
-            r = simulate(sc, controller)
+    for r in outcomes:
+        if isinstance(r, SimulationDiverged):
+            rms.append(None)
+            maxes.append(None)
+            status.append(f"diverged: {r}")
+        else:
             rms.append([float(x) * k for x in r.rms()])
             maxes.append([float(x) * k for x in r.max_error()])
             status.append("ok")
-        except SimulationDiverged as exc:
-            rms.append(None)
-            maxes.append(None)
-            status.append(f"diverged: {exc}")
     ok = [i for i, r in enumerate(rms) if r is not None]
     ncol = len(base.output.columns)
     best = [min(ok, key=lambda i: rms[i][j]) if ok else None for j in range(ncol)]
@@ -111,7 +147,8 @@ def sweep(scenario: str, param: str, values: list[float], overrides: dict | None
         best_overall = None
     out = {
         "scenario": base.name, "param": param, "unit": UNIT_LABELS[base.unit],
-        "param_unit": unit, "controller": controller, "columns": list(base.output.columns),
+        "param_unit": SWEEP_PARAMS[param][2], "controller": controller,
+        "columns": list(base.output.columns),
         "values": list(values), "rms": rms, "max": maxes, "status": status,
         "best": [None if b is None else values[b] for b in best],
         "best_overall": None if best_overall is None else values[best_overall],
@@ -120,6 +157,18 @@ def sweep(scenario: str, param: str, values: list[float], overrides: dict | None
     if param == "gamma" and "best_gamma" in base.paper:
         out["paper_best"] = base.paper["best_gamma"]
     return out
+
+
+def sweep(scenario: str, param: str, values: list[float], overrides: dict | None = None,
+          origin: dict | None = None, *, controller: str = "tsm", workers: int | None = None) -> dict:
+    """One run per value of ``param`` (``gamma``, ``beta`` or ``m-bar`` as a scale of M_bar).
+
+    Every value is validated (its scenario loaded) before the first run.  gamma = 0 is the
+    sliding-mode law (33), gamma = 1 Jin's (32).  ``best`` marks, per column, the value with the
+    smallest RMS; ``best_overall`` the value with the smallest mean of RMS / column minimum.
+    """
+    base, tasks = _sweep_tasks(scenario, param, values, overrides, origin, controller)
+    return _sweep_report(base, param, values, controller, run_tasks(tasks, workers))
 
 
 def calibrate(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
@@ -186,20 +235,31 @@ REPRODUCE = [
 REPRODUCE_SWEEPS = [("scara-circle", "Fig. 11"), ("scara-chaotic", "Fig. 15")]
 
 
-def reproduce(gammas: list[float] | None = None, progress=None) -> dict:
-    """Every table of the paper and the gamma sweeps of Figs. 11 and 15, ours beside the paper's."""
+def reproduce(gammas: list[float] | None = None, workers: int | None = None) -> dict:
+    """Every table of the paper and the gamma sweeps of Figs. 11 and 15, ours beside the paper's.
+
+    All the runs go to one pool of ``workers`` processes."""
     gammas = gammas or [round(0.1 * i, 12) for i in range(11)]
-    tables, sweeps = [], []
+    jobs, tasks = [], []
     for name, title, payload in REPRODUCE:
-        if progress:
-            progress(title)
-        rep = compare(name, payload=payload)
-        rep["title"] = title
-        tables.append(rep)
+        sc, keys, t = _compare_tasks(name, None, None, None, payload)
+        jobs.append(("table", title, sc, keys, len(t)))
+        tasks += t
     for name, fig in REPRODUCE_SWEEPS:
-        if progress:
-            progress(f"{fig}: gamma sweep of {name}")
-        rep = sweep(name, "gamma", gammas)
-        rep["title"] = f"{fig}: RMS against gamma, {name}"
-        sweeps.append(rep)
+        base, t = _sweep_tasks(name, "gamma", gammas, None, None, "tsm")
+        jobs.append(("sweep", f"{fig}: RMS against gamma, {name}", base, None, len(t)))
+        tasks += t
+    outcomes = run_tasks(tasks, workers)
+    tables, sweeps = [], []
+    i = 0
+    for kind, title, sc, keys, count in jobs:
+        chunk, i = outcomes[i:i + count], i + count
+        if kind == "table":
+            rep = metrics.report(sc, dict(zip(keys, chunk)))
+            rep["title"] = title
+            tables.append(rep)
+        else:
+            rep = _sweep_report(sc, "gamma", gammas, "tsm", chunk)
+            rep["title"] = title
+            sweeps.append(rep)
     return {"tables": tables, "sweeps": sweeps}

@@ -166,3 +166,11 @@ def test_bad_urdf_is_one_line(tmp_path, urdf, needle):
     out = tdetsm("run", str(tmp_path / "s.toml"), cwd=tmp_path)
     assert out.returncode == 2 and needle in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+def test_workers_do_not_change_the_numbers(tmp_path):
+    """Each run is independent and deterministic: one worker or two, the same figures."""
+    args = ("sweep", "sim-one", "--gamma", "0.4,0.8", "--duration", "1", "--json")
+    one = json.loads(tdetsm(*args, "--workers", "1", cwd=tmp_path).stdout)
+    two = json.loads(tdetsm(*args, "--workers", "2", cwd=tmp_path).stdout)
+    assert one["rms"] == two["rms"] and one["max"] == two["max"]
