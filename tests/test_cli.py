@@ -174,3 +174,13 @@ def test_workers_do_not_change_the_numbers(tmp_path):
     one = json.loads(tdetsm(*args, "--workers", "1", cwd=tmp_path).stdout)
     two = json.loads(tdetsm(*args, "--workers", "2", cwd=tmp_path).stdout)
     assert one["rms"] == two["rms"] and one["max"] == two["max"]
+
+
+def test_compare_keeps_going_when_a_row_diverges(tmp_path):
+    """A divergence in a worker process comes back as that row's status; the table still prints."""
+    out = tdetsm("compare", "sim-two", "--m-bar", "30", "--duration", "2", "--controllers",
+                 "hsia,jin", "--workers", "2", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)["rows"]
+    assert [r["status"] for r in rows] == ["diverged", "diverged"]
+    assert all("diverged at t =" in r["message"] and r["rms"] is None for r in rows)
