@@ -153,10 +153,7 @@ def compare(scenario, controllers, workers, as_json, payload, **opts):
     with _busy(as_json, f"simulating {scenario} ..."):
         rep = studies.compare(scenario, values, origin, controllers=names, payload=payload,
                               workers=workers)
-    if as_json:
-        click.echo(json.dumps(rep))
-        return
-    report.print_comparison(rep, Console())
+    _emit(rep, as_json, report.print_comparison)
 
 
 @cli.command()
@@ -186,10 +183,7 @@ def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duratio
     with _busy(as_json, f"sweeping {param} over {len(values)} values ..."):
         rep = studies.sweep(scenario, param, values, over, origin, controller=controller,
                             workers=workers)
-    if as_json:
-        click.echo(json.dumps(rep))
-        return
-    report.print_sweep(rep, Console())
+    _emit(rep, as_json, report.print_sweep)
 
 
 @cli.command()
@@ -225,10 +219,15 @@ def reproduce(workers, as_json):
     with _busy(as_json, f"running every table and sweep of the paper on {workers or 'all'} "
                         "worker processes ..."):
         rep = studies.reproduce(workers=workers)
+    _emit(rep, as_json, report.print_reproduction)
+
+
+def _emit(rep: dict, as_json: bool, printer) -> None:
+    """One JSON object on stdout, or the rich rendering of it."""
     if as_json:
         click.echo(json.dumps(rep))
-        return
-    report.print_reproduction(rep, Console())
+    else:
+        printer(rep, Console())
 
 
 class _busy:
