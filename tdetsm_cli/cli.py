@@ -251,13 +251,19 @@ class _busy:
 @click.argument("scenarios", nargs=-1)
 @click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm", show_default=True)
 @click.option("--duration", type=float, help="Trajectory time to simulate, s (default: each scenario's).")
+@click.option("--batch", "batch_sizes", type=click.IntRange(min=1), multiple=True,
+              help="Also time lockstep batches of N runs (seeds 1..N); repeat for several N.")
+@WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
-def bench(scenarios, controller, duration, as_json):
+def bench(scenarios, controller, duration, batch_sizes, workers, as_json):
     """Benchmark: simulated seconds per wall second, and where the time goes.
 
     With no SCENARIOS, every shipped scenario.
 
-    Example: tdetsm bench sim-two --duration 5
+    With --batch N, also N runs stepped as lockstep batches on the worker processes
+    (aggregate simulated seconds per wall second).
+
+    Example: tdetsm bench puma --batch 1 --batch 10 --workers 2
     """
     from .simulation import simulate as _simulate
 
@@ -280,6 +286,20 @@ def bench(scenarios, controller, duration, as_json):
             "controller_us_per_step": 1e6 * prof.timings["controller"] / periods,
             "shares": {k: v / total for k, v in prof.timings.items()},
         })
+        for size in batch_sizes:
+            tasks = [(str(sc.path.resolve()), dict(values, **{"run.seed": seed}), controller)
+                     for seed in range(1, size + 1)]
+            t0 = time.perf_counter()
+            outcomes = studies.run_tasks(tasks, workers)
+            wall = time.perf_counter() - t0
+            done = sum(1 for o in outcomes if not isinstance(o, Exception))
+            used = max(1, min(workers or studies.default_workers(), size))
+            rows.append({
+                "name": sc.name, "controller": controller, "integrator": sc.integrator,
+                "plant_step": sc.plant_step, "runs": size, "workers": used, "finished": done,
+                "sim_seconds": simulated * size, "wall_seconds": wall,
+                "realtime_factor": simulated * size / wall,
+            })
     if as_json:
         click.echo(json.dumps({"cases": rows}))
         return

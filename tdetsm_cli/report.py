@@ -97,6 +97,11 @@ def print_bench(rows: list[dict], console: Console) -> None:
                  "controller us") + parts:
         table.add_column(name, justify="left" if name in ("case", "integrator") else "right")
     for r in rows:
+        if "runs" in r:  # a lockstep batch: aggregate figures, no breakdown
+            table.add_row(f"{r['name']} {r['controller']} x{r['runs']} ({r['workers']} workers)",
+                          r["integrator"], f"{r['plant_step']:g}", f"{r['sim_seconds']:g}",
+                          f"{r['wall_seconds']:.2f}", f"{r['realtime_factor']:.1f}", "", *([""] * len(parts)))
+            continue
         share = r["shares"]
         table.add_row(f"{r['name']} {r['controller']}", r["integrator"], f"{r['plant_step']:g}",
                       f"{r['sim_seconds']:g}", f"{r['wall_seconds']:.2f}", f"{r['realtime_factor']:.1f}",

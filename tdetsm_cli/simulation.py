@@ -117,6 +117,9 @@ class SimulationResult:
         return self.saturated.sum(axis=0)
 
 
+LOGGED = ("q", "qd", "y", "tau_cmd", "tau", "n_hat", "injection", "correction", "s", "soft", "hard")
+
+
 def _delay_difference(x: np.ndarray) -> np.ndarray:
     d = np.zeros_like(x)
     d[1:] = x[1:] - x[:-1]
@@ -164,8 +167,7 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
     limit = sc.torque_limit
     nle_data = robot.model.createData()
 
-    log = {k: np.zeros((K, n)) for k in (
-        "q", "qd", "y", "tau_cmd", "tau", "n_hat", "injection", "correction", "s", "soft", "hard")}
+    log = {k: np.zeros((K, n)) for k in LOGGED}
     saturated = np.zeros((K, n), dtype=bool)
     timings = {"plant": 0.0, "controller": 0.0, "sensor": 0.0, "bookkeeping": 0.0}
     plant.profile = profile
@@ -182,11 +184,7 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
             ctrl.reset(y)
         c1 = clock() if profile else 0.0
         tau_cmd = ctrl.step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
-        if not np.all(np.isfinite(tau_cmd)):
-            j = int(np.argmin(np.isfinite(tau_cmd)))
-            raise SimulationDiverged(
-                f"diverged at t = {tk:.4f} s on joint {j + 1} ({robot.joint_names[j]}): "
-                "the controller's torque is not finite", t=tk, joint=j)
+        _check_torque(robot, tk, tau_cmd)
         tau = np.clip(tau_cmd, -limit, limit)
         c2 = clock() if profile else 0.0
         try:
@@ -203,8 +201,7 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
         log["injection"][k] = ctrl.injection
         log["correction"][k] = ctrl.correction
         log["s"][k] = ctrl.s
-        nle = pin.nonLinearEffects(robot.model, nle_data, q, v)
-        log["soft"][k] = nle + sc.friction.viscous * v + sc.disturbance.torque(tk, q, v)
+        log["soft"][k] = soft_terms(sc, robot.model, nle_data, tk, q, v)
         log["hard"][k] = period.dry
         saturated[k] = tau != tau_cmd
         tau_prev = tau
@@ -221,17 +218,39 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
         timings["dynamics"] = plant.timings["dynamics"]
         timings["friction"] = plant.timings["friction"]
         timings["bookkeeping"] += plant_total - timings["dynamics"] - timings["friction"]
+    return make_result(sc, controller, t, (q_des, qd_des, qdd_des), log, saturated,
+                       time.perf_counter() - start, timings)
+
+
+def soft_terms(sc: Scenario, model, data, tk: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """C qd + G + B qd + tau_d at an instant: the soft nonlinearities (eq. 39), N m."""
+    nle = pin.nonLinearEffects(model, data, q, v)
+    return nle + sc.friction.viscous * v + sc.disturbance.torque(tk, q, v)
+
+
+def make_result(sc: Scenario, controller: str, t, reference, log: dict, saturated, wall: float,
+                timings: dict) -> SimulationResult:
+    """The result object of one run from its logged arrays."""
+    q_des, qd_des, qdd_des = reference
     out = sc.output
     if out.space == "cartesian":
         error = frame_positions(out, q_des) - frame_positions(out, log["q"])
     else:
         error = q_des - log["q"]
     return SimulationResult(
-        scenario=sc.name, controller=controller, joint_names=robot.joint_names,
+        scenario=sc.name, controller=controller, joint_names=sc.robot.joint_names,
         settle_time=sc.settle_time, t=t, q_des=q_des, qd_des=qd_des, qdd_des=qdd_des,
         saturated=saturated, columns=out.columns, error=error, payload=sc.payload,
-        wall_time=time.perf_counter() - start, timings=timings, **log,
+        wall_time=wall, timings=timings, **log,
     )
+
+
+def _check_torque(robot, tk: float, tau_cmd: np.ndarray) -> None:
+    if not np.all(np.isfinite(tau_cmd)):
+        j = int(np.argmin(np.isfinite(tau_cmd)))
+        raise SimulationDiverged(
+            f"diverged at t = {tk:.4f} s on joint {j + 1} ({robot.joint_names[j]}): "
+            "the controller's torque is not finite", t=tk, joint=j)
 
 
 def frame_positions(output, q: np.ndarray) -> np.ndarray:

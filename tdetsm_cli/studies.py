@@ -17,6 +17,7 @@ import numpy as np
 from . import metrics
 from .errors import SimulationDiverged, UserInputError
 from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
+from .batch import check_batchable, simulate_batch
 from .simulation import SimulationResult, simulate
 
 SWEEP_PARAMS = {
@@ -65,18 +66,34 @@ def _run_task(task: tuple) -> SimulationResult | SimulationDiverged:
         return exc
 
 
-def run_tasks(tasks: list[tuple], workers: int | None = None) -> list:
-    """Run (scenario path, overrides, controller) tasks, in order, on ``workers`` processes.
+def _run_chunk(tasks: list[tuple]) -> list:
+    """Tasks of one worker: stepped together as a lockstep batch when they share a time grid
+    (the numbers are the same bit for bit), else one after another."""
+    scenarios = [load_scenario(path, overrides) for path, overrides, _ in tasks]
+    if len(tasks) > 1:
+        try:
+            check_batchable(scenarios)
+        except UserInputError:
+            return [_run_task(t) for t in tasks]
+        return simulate_batch([(sc, task[2], None) for sc, task in zip(scenarios, tasks)])
+    return [_run_task(t) for t in tasks]
 
-    Each run is independent and deterministic, so the results are the same whatever the
-    number of workers.  A divergence comes back as its ``SimulationDiverged``.
+
+def run_tasks(tasks: list[tuple], workers: int | None = None) -> list:
+    """Run (scenario path, overrides, controller) tasks on ``workers`` processes; results in order.
+
+    The tasks are dealt out in contiguous chunks, one per worker; a chunk whose runs share a
+    time grid is stepped as one lockstep batch (``batch.py``).  Each run's numbers are the
+    same whatever the number of workers.  A divergence comes back as its ``SimulationDiverged``.
     """
     workers = default_workers() if workers is None else workers
-    if workers <= 1 or len(tasks) <= 1:
-        return [_run_task(t) for t in tasks]
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)),
-                             mp_context=get_context("spawn")) as pool:
-        return list(pool.map(_run_task, tasks))
+    workers = max(1, min(workers, len(tasks)))
+    size = -(-len(tasks) // workers)
+    chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
+    if len(chunks) <= 1:
+        return _run_chunk(tasks) if tasks else []
+    with ProcessPoolExecutor(max_workers=len(chunks), mp_context=get_context("spawn")) as pool:
+        return [r for chunk in pool.map(_run_chunk, chunks) for r in chunk]
 
 
 def _compare_tasks(scenario, overrides, origin, controllers, payload):

@@ -109,9 +109,12 @@ def test_every_command_has_help_with_an_example(tmp_path, command):
 
 
 def test_bench_prints_figures(tmp_path):
-    out = tdetsm("bench", "sim-one", "--duration", "1", "--json", cwd=tmp_path)
+    out = tdetsm("bench", "sim-one", "--duration", "1", "--batch", "3", "--workers", "1", "--json",
+                 cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    (row,) = json.loads(out.stdout)["cases"]
+    row, batch = json.loads(out.stdout)["cases"]
+    assert batch["runs"] == 3 and batch["workers"] == 1 and batch["finished"] == 3
+    assert batch["sim_seconds"] == 3.0 and batch["realtime_factor"] > 0
     assert row["name"] == "sim-one" and row["sim_seconds"] == 1.0
     assert row["realtime_factor"] == pytest.approx(row["sim_seconds"] / row["wall_seconds"], rel=1e-12)
     assert row["controller_us_per_step"] > 0 and abs(sum(row["shares"].values()) - 1.0) < 1e-9
