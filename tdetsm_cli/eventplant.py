@@ -239,13 +239,14 @@ class EventPlant:
             self.events += 1
             if self.profile:
                 fric += clock() - ce
-            if events > MAX_EVENTS and t_end - t > 1e-9 * T:
-                q, v, stuck, d_rest, f_rest = self._fallback(t, t_end, q, v, tau)
-                dry += f_rest
-                dist += d_rest
-                sigma = np.sign(v)
-                self._decided = False
-                break
+            if events > MAX_EVENTS:
+                if t_end - t > 1e-9 * T:  # hand the rest of the period to the Moreau scheme
+                    q, v, stuck, d_rest, f_rest = self._fallback(t, t_end, q, v, tau)
+                    dry += f_rest
+                    dist += d_rest
+                    sigma = np.sign(v)
+                    self._decided = False
+                break  # (an event storm in the last 1e-9 of the period: the state stands)
         self.q, self.v, self.t, self.stuck, self.sigma = q, v, t_end, stuck, sigma
         if self.profile:
             # dynamics: the RK4 steps; friction: locating the events and deciding the modes

@@ -152,3 +152,4 @@ def test_fallback_to_moreau_keeps_the_physics(monkeypatch):
     for _ in range(100):
         p.advance(np.array([4.0]), 1)
         assert p.q[0] == q
+
