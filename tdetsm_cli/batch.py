@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from .controllers import CONTROLLERS, Gains, TDEController, gains_for
 from .errors import ScenarioError, SimulationDiverged, UserInputError
-from .eventplant import EventPlant
+from .eventplant import EventPlant, rk4_step
 from .friction import FrictionSolveError
 from .scenarios import Scenario
 from .simulation import LOGGED, _check, _check_torque, control_instants, make_result, soft_terms
@@ -168,21 +168,12 @@ def simulate_batch(cases: list[tuple[Scenario, str, int | None]]) -> list:
             redo = np.zeros(rows.size, dtype=bool)
             dsum = np.zeros_like(q)
             tsum = np.zeros_like(q)
+            stage = lambda t_, q_, v_: accel(rows, t_, q_, v_, tr, sig)
             for s_ in range(steps):
                 target = t_plant + (s_ + 1) * h
-                H = target - tt
-                a1, f1, d1 = k1
-                q2, v2 = q + 0.5 * H * v, v + 0.5 * H * a1
-                a2, f2, d2 = accel(rows, tt + 0.5 * H, q2, v2, tr, sig)
-                q3, v3 = q + 0.5 * H * v2, v + 0.5 * H * a2
-                a3, f3, d3 = accel(rows, tt + 0.5 * H, q3, v3, tr, sig)
-                q4, v4 = q + H * v3, v + H * a3
-                a4, f4, d4 = accel(rows, tt + H, q4, v4, tr, sig)
-                w = H / 6.0
-                q = q + w * (v + 2.0 * v2 + 2.0 * v3 + v4)
-                v = v + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-                dsum = dsum + w * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
-                tsum = tsum + w * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+                q, v, f_int, d_int = rk4_step(stage, tt, q, v, target - tt, k1)
+                dsum = dsum + f_int
+                tsum = tsum + d_int
                 tt = target
                 redo |= np.any(dry_joint[rows] & (v * sig < 0.0), axis=1)
                 if s_ < steps - 1:

@@ -39,6 +39,26 @@ LOCATE_ITER = 60  # most evaluations to locate one event to 1e-10 of the step
 FALLBACK_STEPS = 100  # Moreau steps per remaining period in a fallback
 
 
+def rk4_step(accel, t, q, v, H, k1):
+    """One classical RK4 step of q' = v, v' = a over H in fixed friction modes.
+
+    ``accel(t, q, v)`` returns (a, dry friction torque, tau_d); ``k1`` is its value at the start.
+    Returns q, v at t + H and the integrals over the step of the dry friction and of tau_d.
+    Shapes are (n,) for one run or (N, n) for a batch: the same operations either way.
+    """
+    a1, f1, d1 = k1
+    q2, v2 = q + 0.5 * H * v, v + 0.5 * H * a1
+    a2, f2, d2 = accel(t + 0.5 * H, q2, v2)
+    q3, v3 = q + 0.5 * H * v2, v + 0.5 * H * a2
+    a3, f3, d3 = accel(t + 0.5 * H, q3, v3)
+    q4, v4 = q + H * v3, v + H * a3
+    a4, f4, d4 = accel(t + H, q4, v4)
+    w = H / 6.0
+    q_new = q + w * (v + 2.0 * v2 + 2.0 * v3 + v4)
+    v_new = v + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q_new, v_new, w * (f1 + 2.0 * f2 + 2.0 * f3 + f4), w * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+
+
 class EventPlant:
     """State (t, q, v) and friction modes of one arm; ``advance(tau, steps)`` like ``Plant``."""
 
@@ -86,18 +106,10 @@ class EventPlant:
         return a, np.where(stuck, lam, f_dry), tau_d
 
     def _rk4(self, t, q, v, tau, stuck, sigma, H, k1):
-        a1, f1, d1 = k1
-        q2, v2 = q + 0.5 * H * v, v + 0.5 * H * a1
-        a2, f2, d2 = self._accel(t + 0.5 * H, q2, v2, tau, stuck, sigma)
-        q3, v3 = q + 0.5 * H * v2, v + 0.5 * H * a2
-        a3, f3, d3 = self._accel(t + 0.5 * H, q3, v3, tau, stuck, sigma)
-        q4, v4 = q + H * v3, v + H * a3
-        a4, f4, d4 = self._accel(t + H, q4, v4, tau, stuck, sigma)
-        w = H / 6.0
-        q_new = q + w * (v + 2.0 * v2 + 2.0 * v3 + v4)
-        v_new = v + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        q_new, v_new, f_int, d_int = rk4_step(
+            lambda tt, qq, vv: self._accel(tt, qq, vv, tau, stuck, sigma), t, q, v, H, k1)
         v_new[stuck] = 0.0
-        return q_new, v_new, w * (f1 + 2.0 * f2 + 2.0 * f3 + f4), w * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+        return q_new, v_new, f_int, d_int
 
     def _event_values(self, v, stuck, sigma, k_end) -> np.ndarray:
         """Per joint, a function that turns negative at its event: v sigma on a sliding joint,
