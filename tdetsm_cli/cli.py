@@ -18,7 +18,7 @@ from . import metrics, report, studies
 from .controllers import CONTROLLERS
 from .errors import SimulationDiverged, UserInputError
 from .robots import describe, known_robots, load_robot
-from .scenarios import UNITS, list_scenarios, load_scenario
+from .scenarios import list_scenarios, load_scenario
 from .simulation import simulate
 
 
@@ -265,17 +265,15 @@ def bench(scenarios, controller, duration, batch_sizes, workers, as_json):
 
     Example: tdetsm bench puma --batch 1 --batch 10 --workers 2
     """
-    from .simulation import simulate as _simulate
-
     names = list(scenarios) or [n for n, _ in list_scenarios()]
     rows = []
     for name in names:
         values = {"run.duration": duration} if duration else {}
         sc = load_scenario(name, values, {"run.duration": "--duration"})
         t0 = time.perf_counter()
-        res = _simulate(sc, controller)
+        res = simulate(sc, controller)
         wall = time.perf_counter() - t0
-        prof = _simulate(sc, controller, profile=True)
+        prof = simulate(sc, controller, profile=True)
         total = sum(prof.timings.values())
         simulated = sc.hold + sc.duration
         periods = len(res.t)

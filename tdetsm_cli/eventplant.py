@@ -273,7 +273,6 @@ class EventPlant:
         steps = FALLBACK_STEPS
         sub = Plant(self.robot, self.friction, self.disturbance, (t_end - t) / steps)
         sub.reset(q, v, t)
-        sub.stuck = v == 0.0
         torques = sub.advance(tau, steps)
         T = t_end - t
         return sub.q, sub.v, sub.stuck, torques.tau_d * T, torques.dry * T

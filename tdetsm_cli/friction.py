@@ -66,11 +66,6 @@ class JointFriction:
         x = np.asarray(v) / self.stribeck_velocity
         return self.coulomb + (self.static - self.coulomb) * np.exp(-x * x)
 
-    def torque(self, v: np.ndarray) -> np.ndarray:
-        """Friction torque F(q, qdot) of eq. (1) at a nonzero velocity (opposes motion), N m."""
-        v = np.asarray(v)
-        return self.viscous * v + self.sliding_level(v) * np.sign(v)
-
 
 ACTIVE_SET_MAX_ITER = 50
 

@@ -46,9 +46,10 @@ def literal(y, qd, qdd, qddd, tau_applied, gains, law):
     m_bar, k_p, k_d, beta = gains.m_bar, gains.k_p, gains.k_d, gains.beta
     out = []
     int_e = np.zeros(y.shape[1])
+    e_prev = None
     for k in range(len(y)):
         y1 = y[k - 1] if k >= 1 else y[0]
-        y2 = y[k - 2] if k >= 2 else y[0] if k == 1 else y[0]
+        y2 = y[k - 2] if k >= 2 else y[0]
         tau_prev = tau_applied[k - 1] if k >= 1 else np.zeros(y.shape[1])
         qdd_past = (y[k] - 2.0 * y1 + y2) / (L * L)
         e = qd[k] - y[k]

@@ -51,7 +51,7 @@ def test_lu_reference_follows_the_lu_system():
     tr = sc.trajectory
     tau = np.linspace(0.0, 1.9, 500)
     x, f, g = tr.states_at(tau / tr.time_scale)
-    a, b, c = 35.0, 3.0, 20.0
+    a = 35.0  # the Lu system's a (paper)
     np.testing.assert_allclose(x[0], [-10.0, -5.0, 5.0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(f[:, 0], a * (x[:, 1] - x[:, 0]), rtol=1e-12, atol=1e-9)
     # the dense output's derivative agrees with f to the integration tolerance
