@@ -212,6 +212,13 @@ class _Table:
         _check_range(self, key, np.array([value]), lo, hi, lo_open, value)
         return value
 
+    def optional_number(self, key, **limits) -> float | None:
+        """A number that may be absent (None then), checked like ``number``."""
+        if key not in self.table:
+            self.used.add(key)
+            return None
+        return self.number(key, **limits)
+
     def integer(self, key, default=_MISSING, *, lo=None) -> int:
         value = self.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
@@ -326,8 +333,8 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     armature = rt.vector("armature", 0.0, lo=0.0)
     if np.any(armature > 0):
         robot = with_armature(robot, armature)
-    payload_max = rt.number("payload_max", lo=0.0) if rt.has("payload_max") else math.inf
-    rt.used.add("payload_max")
+    payload_max = rt.optional_number("payload_max", lo=0.0)
+    payload_max = math.inf if payload_max is None else payload_max
     payload = rt.number("payload", 0.0, lo=0.0)
     if payload > payload_max:
         raise rt.fail("payload", f"must be in [0, {payload_max:g}] kg (the robot's maximum), got {payload:g}")
@@ -350,9 +357,8 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         beta=ct.vector("beta", 0.0, lo=0.0),
         gamma=ct.vector("gamma", 1.0, lo=0.0, hi=1.0),
         period=period,
-        lpf_cutoff=ct.number("lpf_cutoff", lo=0.0, lo_open=True) if ct.has("lpf_cutoff") else None,
+        lpf_cutoff=ct.optional_number("lpf_cutoff", lo=0.0, lo_open=True),
     )
-    ct.used.add("lpf_cutoff")
     controllers = ct.get("controllers", ["hsia", "jin", "tsm"])
     if not (isinstance(controllers, list) and controllers and all(isinstance(c, str) for c in controllers)):
         raise ct.fail("controllers", f"must be a non-empty list of names, got {_show(controllers)}")
@@ -566,9 +572,7 @@ def _check_paper(pt: _Table, ncol: int) -> None:
     pt.string("source", "")
     pt.string("unit", "")
     pt.string("notes", "")
-    if pt.has("best_gamma"):
-        pt.number("best_gamma", lo=0.0, hi=1.0)
-    pt.used.add("best_gamma")
+    pt.optional_number("best_gamma", lo=0.0, hi=1.0)
     payload = pt.get("payload", {})
     pay = _Table(pt.file, "paper.payload", payload, pt.origin, ncol)
     if payload:
