@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 
 import click
 from rich.console import Console
 
+from . import bench as benchmark
 from . import metrics, report, studies
 from .controllers import CONTROLLERS
 from .errors import SimulationDiverged, UserInputError
@@ -40,7 +40,7 @@ class Numbers(click.ParamType):
 NUMBERS = Numbers()
 
 WORKERS = click.option("--workers", type=click.IntRange(min=1), default=None,
-                       help="Worker processes for the runs (default: the machine's cores).")
+                       help="Workers for the runs: threads of the compiled core, else processes (default: the machine's cores).")
 
 
 def _overrides(**options) -> tuple[dict, dict]:
@@ -252,56 +252,43 @@ class _busy:
 @click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm", show_default=True)
 @click.option("--duration", type=float, help="Trajectory time to simulate, s (default: each scenario's).")
 @click.option("--batch", "batch_sizes", type=click.IntRange(min=1), multiple=True,
-              help="Also time lockstep batches of N runs (seeds 1..N); repeat for several N.")
+              help="Also time a gamma x beta x seed study of N runs in lockstep batches; repeat "
+                   "for several N.")
+@click.option("--scaling", is_flag=True,
+              help="Batches of 1, 10, 100 and 1000 runs on 1 worker and on all cores.")
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
-def bench(scenarios, controller, duration, batch_sizes, workers, as_json):
+def bench(scenarios, controller, duration, batch_sizes, scaling, workers, as_json):
     """Benchmark: simulated seconds per wall second, and where the time goes.
 
-    With no SCENARIOS, every shipped scenario.
+    With no SCENARIOS, every shipped scenario.  The compiled core is built (or loaded) first;
+    its compile time is reported on its own.
 
-    With --batch N, also N runs stepped as lockstep batches on the worker processes
-    (aggregate simulated seconds per wall second).
+    --batch N and --scaling time studies whose runs differ in gamma, beta and seed
+    (aggregate simulated seconds per wall second, runs per second).
 
-    Example: tdetsm bench puma --batch 1 --batch 10 --workers 2
+    Example: tdetsm bench puma sim-two --scaling
     """
+    if duration is not None and not duration > 0:
+        raise UserInputError(f"--duration {duration:g}: must be > 0 s")
     names = list(scenarios) or [n for n, _ in list_scenarios()]
-    rows = []
     for name in names:
-        values = {"run.duration": duration} if duration else {}
-        sc = load_scenario(name, values, {"run.duration": "--duration"})
-        t0 = time.perf_counter()
-        res = simulate(sc, controller)
-        wall = time.perf_counter() - t0
-        prof = simulate(sc, controller, profile=True)
-        total = sum(prof.timings.values())
-        simulated = sc.hold + sc.duration
-        periods = len(res.t)
-        rows.append({
-            "name": sc.name, "controller": controller, "integrator": sc.integrator,
-            "plant_step": sc.plant_step, "plant_steps": int(round(simulated / sc.plant_step)),
-            "sim_seconds": simulated, "wall_seconds": wall, "realtime_factor": simulated / wall,
-            "controller_us_per_step": 1e6 * prof.timings["controller"] / periods,
-            "shares": {k: v / total for k, v in prof.timings.items()},
-        })
-        for size in batch_sizes:
-            tasks = [(str(sc.path.resolve()), dict(values, **{"run.seed": seed}), controller)
-                     for seed in range(1, size + 1)]
-            t0 = time.perf_counter()
-            outcomes = studies.run_tasks(tasks, workers)
-            wall = time.perf_counter() - t0
-            done = sum(1 for o in outcomes if not isinstance(o, Exception))
-            used = max(1, min(workers or studies.default_workers(), size))
-            rows.append({
-                "name": sc.name, "controller": controller, "integrator": sc.integrator,
-                "plant_step": sc.plant_step, "runs": size, "workers": used, "finished": done,
-                "sim_seconds": simulated * size, "wall_seconds": wall,
-                "realtime_factor": simulated * size / wall,
-            })
+        load_scenario(name)  # a bad name fails before anything is timed
+    head = benchmark.engine()
+    cores = workers or studies.default_workers()
+    rows = []
+    with _busy(as_json, "benchmarking"):
+        for name in names:
+            rows.append(benchmark.single_case(name, controller, duration))
+            for size in batch_sizes:
+                rows.append(benchmark.batch_case(name, controller, size, cores, duration))
+            if scaling:
+                rows.extend(benchmark.scaling_cases(name, controller, workers=sorted({1, cores}),
+                                                    duration=duration))
     if as_json:
-        click.echo(json.dumps({"cases": rows}))
+        click.echo(json.dumps(dict(head, cases=rows)))
         return
-    report.print_bench(rows, Console())
+    report.print_bench(head, rows, Console())
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -88,25 +88,41 @@ def print_run(rep: dict, info: dict, console: Console) -> None:
                   f"(real-time factor {info['simulated'] / info['wall']:.1f}), seed {rep['seed']}")
 
 
-def print_bench(rows: list[dict], console: Console) -> None:
+def print_bench(head: dict, rows: list[dict], console: Console) -> None:
+    if head["engine"] == "compiled":
+        built = (f"compiled core: built in {head['compile_seconds']:.1f} s (once per machine)"
+                 if head["compile_seconds"] else
+                 f"compiled core: loaded from the cache in {head['load_seconds']:.2f} s")
+    else:
+        built = f"Python implementation (compiled core not available: {head['reason']})"
     table = Table(title="tdetsm bench: simulated seconds per wall second, and where the time goes",
-                  caption="shares from a second, instrumented run of the same case; controller "
-                          "us = the controller's own cost per control step", caption_justify="left")
+                  caption=f"{built}.  Single runs: median of 3; shares from an instrumented run; "
+                          "shares: dyn = RK4 steps and dynamics, events = locating friction events and deciding modes, ctrl = controller, sensor, log = logging and bookkeeping; ctrl us = the controller's own cost per control step.",
+                  caption_justify="left")
     parts = ("dynamics", "friction", "controller", "sensor", "bookkeeping")
-    for name in ("case", "integrator", "plant step", "sim s", "wall s", "real-time x",
-                 "controller us") + parts:
-        table.add_column(name, justify="left" if name in ("case", "integrator") else "right")
+    heads = ("dyn", "events", "ctrl", "sensor", "log")
+    for name in ("case", "sim s", "wall s", "x real", "ctrl us") + heads:
+        table.add_column(name, justify="left" if name == "case" else "right")
     for r in rows:
-        if "runs" in r:  # a lockstep batch: aggregate figures, no breakdown
-            table.add_row(f"{r['name']} {r['controller']} x{r['runs']} ({r['workers']} workers)",
-                          r["integrator"], f"{r['plant_step']:g}", f"{r['sim_seconds']:g}",
-                          f"{r['wall_seconds']:.2f}", f"{r['realtime_factor']:.1f}", "", *([""] * len(parts)))
-            continue
-        share = r["shares"]
-        table.add_row(f"{r['name']} {r['controller']}", r["integrator"], f"{r['plant_step']:g}",
-                      f"{r['sim_seconds']:g}", f"{r['wall_seconds']:.2f}", f"{r['realtime_factor']:.1f}",
-                      f"{r['controller_us_per_step']:.1f}",
-                      *(f"{100 * share.get(k, 0.0):.0f} %" for k in parts))
+        if "runs" not in r:
+            share = r["shares"]
+            table.add_row(f"{r['name']} {r['controller']}",
+                          f"{r['sim_seconds']:g}", f"{r['wall_seconds']:.3f}",
+                          f"{r['realtime_factor']:.0f}", f"{r['controller_us_per_step']:.2f}",
+                          *(f"{100 * share.get(k, 0.0):.0f} %" for k in parts))
+    console.print(table)
+    batches = [r for r in rows if "runs" in r]
+    if not batches:
+        return
+    table = Table(title="Lockstep batches: a gamma x beta x seed study (aggregate)",
+                  caption="sim s per wall s over all runs; includes loading the scenarios and "
+                          "building the results", caption_justify="left")
+    for name in ("case", "runs", "workers", "finished", "wall s", "runs / s", "sim s / wall s"):
+        table.add_column(name, justify="left" if name == "case" else "right")
+    for r in batches:
+        table.add_row(f"{r['name']} {r['controller']}", str(r["runs"]), str(r["workers"]),
+                      str(r["finished"]), f"{r['wall_seconds']:.2f}",
+                      f"{r['runs_per_second']:.1f}", f"{r['realtime_factor']:.0f}")
     console.print(table)
 
 

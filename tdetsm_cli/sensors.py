@@ -23,13 +23,22 @@ class Encoder:
     noise: str  # "none", "uniform" or "gaussian"
     noise_amplitude: np.ndarray  # a (uniform half-width) or sigma (gaussian), rad
 
-    def measure(self, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """The measured positions for true positions q."""
-        y = q
+    def draw_noise(self, rng: np.random.Generator, K: int, n: int) -> np.ndarray | None:
+        """The additive noise of K samples of n joints, (K, n) rad, or None without noise.
+
+        Drawn in one call: the generator fills the array in order, so row k is what K
+        separate draws of n values would give at sample k.
+        """
         if self.noise == "uniform":
-            y = y + rng.uniform(-1.0, 1.0, size=q.shape) * self.noise_amplitude
-        elif self.noise == "gaussian":
-            y = y + rng.standard_normal(size=q.shape) * self.noise_amplitude
+            return rng.uniform(-1.0, 1.0, size=(K, n)) * self.noise_amplitude
+        if self.noise == "gaussian":
+            return rng.standard_normal(size=(K, n)) * self.noise_amplitude
+        return None
+
+    def measure(self, q: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+        """The measured positions for true positions q and this sample's noise (a row of
+        ``draw_noise``)."""
+        y = q if noise is None else q + noise
         r = self.resolution
         if np.any(r > 0.0):
             safe = np.where(r > 0.0, r, 1.0)

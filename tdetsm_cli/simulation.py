@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from . import compiled
 from .controllers import CONTROLLERS, TDEController, gains_for
 from .errors import ScenarioError, SimulationDiverged, UserInputError
 from .friction import FrictionSolveError
@@ -134,38 +135,108 @@ def control_instants(scenario: Scenario) -> np.ndarray:
 
 
 def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = None,
-             profile: bool = False) -> SimulationResult:
+             profile: bool = False, engine: str = "auto") -> SimulationResult:
     """Run one scenario with one controller of the family.
 
     ``seed`` (default: the scenario's ``run.seed``) seeds the sensor noise: the same scenario,
     controller and seed give the same arrays, bit for bit.  ``profile`` records where the
-    wall time goes (``result.timings``: dynamics, friction, controller, sensor, bookkeeping,
-    in s), at some cost in speed.
+    wall time goes (``result.timings``: dynamics, friction events, controller, sensor,
+    bookkeeping, in s), at some cost in speed.
+
+    The default integrator runs in the compiled core (``compiled.py``) where it can be built,
+    else in Python (``eventplant.py``); ``plant.integrator = "moreau"`` runs in Python.
+    ``engine = "python"`` runs the Python implementation in any case (to cross-check).
 
     Raises ``SimulationDiverged`` when the state turns non-finite or the error passes the
     scenario's ``report.divergence_error``.
     """
-    start = time.perf_counter()
-    sc = scenario
+    outcome = Prepared(scenario, controller, seed, profile, engine)
+    if outcome.compiled:
+        compiled.run([outcome.core])
+        result = outcome.finish(profile)
+    else:
+        result = _simulate_python(outcome, profile)
+    if isinstance(result, SimulationDiverged):
+        raise result
+    return result
+
+
+class Prepared:
+    """One run set up: validated controller, gains, time grid, reference and sensor noise;
+    with ``core``, the compiled core's arguments when the run goes there."""
+
+    def __init__(self, sc: Scenario, controller: str, seed: int | None, profile: bool = False,
+                 engine: str = "auto"):
+        self.start = time.perf_counter()
+        if controller not in CONTROLLERS:
+            raise UserInputError(f"unknown controller {controller!r}: one of {', '.join(CONTROLLERS)}")
+        if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
+            raise ScenarioError(f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it")
+        self.sc, self.controller = sc, controller
+        self.gains = gains_for(controller, sc.gains)
+        self.t = control_instants(sc)
+        self.reference = sc.trajectory.sample(self.t)
+        rng = np.random.default_rng(sc.seed if seed is None else seed)
+        self.noise = sc.encoder.draw_noise(rng, self.t.shape[0], sc.n)
+        if engine not in ("auto", "python"):
+            raise UserInputError(f"unknown engine {engine!r}: auto or python")
+        self.compiled = (engine == "auto" and sc.integrator == "rk4-events"
+                         and compiled.engine_for(sc.robot))
+        self.core = (compiled.Prepared(sc, self.gains, self.t, self.reference, self.noise, profile)
+                     if self.compiled else None)
+
+    def finish(self, profile: bool = False) -> SimulationResult | SimulationDiverged:
+        """The result of the compiled run (or its divergence)."""
+        spec, sc = self.core.spec, self.sc
+        if spec.status:
+            return diverged(sc, compiled.STATUS[spec.status], self.t[spec.fail_k],
+                            spec.fail_joint, spec.fail_value)
+        timings = {}
+        if profile:
+            timings = {"dynamics": spec.time_plant, "friction": spec.time_events,
+                       "controller": spec.time_controller, "sensor": spec.time_sensor,
+                       "bookkeeping": spec.time_log}
+        log = self.core.out
+        saturated = self.core.saturated.astype(bool)
+        self.core = None  # the arrays now belong to the result
+        return make_result(sc, self.controller, self.t, self.reference, log, saturated,
+                           time.perf_counter() - self.start, timings)
+
+
+def diverged(sc: Scenario, kind: str, tk: float, j: int, value: float) -> SimulationDiverged:
+    """The divergence of a run: ``kind`` is state, error, torque or friction."""
+    names = sc.robot.joint_names
+    where = f"diverged at t = {tk:.4f} s on joint {j + 1} ({names[j]})" if j >= 0 else ""
+    if kind == "state":
+        return SimulationDiverged(f"{where}: the state is not finite", t=tk, joint=j)
+    if kind == "error":
+        return SimulationDiverged(
+            f"{where}: tracking error {value:.3g} rad exceeds report.divergence_error = "
+            f"{sc.divergence_error:g} rad", t=tk, joint=j)
+    if kind == "torque":
+        return SimulationDiverged(f"{where}: the controller's torque is not finite", t=tk, joint=j)
+    if kind == "friction":
+        return SimulationDiverged(f"stopped at t = {tk:.4f} s: the friction impulse found no "
+                                  "consistent stick/slip modes", t=tk, joint=None)
+    raise RuntimeError(f"the compiled core could not build the model of {sc.robot.urdf}")
+
+
+def _simulate_python(run: Prepared, profile: bool) -> SimulationResult | SimulationDiverged:
+    """The loop of the module docstring in Python (the reference the compiled core mirrors)."""
+    sc = run.sc
     robot = sc.robot
     n = robot.n
-    if controller not in CONTROLLERS:
-        raise UserInputError(f"unknown controller {controller!r}: one of {', '.join(CONTROLLERS)}")
-    if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
-        raise ScenarioError(f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it")
-    gains = gains_for(controller, sc.gains)
-    ctrl = TDEController(gains)
+    ctrl = TDEController(run.gains)
     make_plant = EventPlant if sc.integrator == "rk4-events" else Plant
     plant = make_plant(robot, sc.friction, sc.disturbance, sc.plant_step)
-    rng = np.random.default_rng(sc.seed if seed is None else seed)
-    t = control_instants(sc)
+    t = run.t
     K = t.shape[0]
-    q_des, qd_des, qdd_des = sc.trajectory.sample(t)
-    q0 = np.array(sc.trajectory.start, dtype=float)
-    plant.reset(q0, np.zeros(n), t[0])
+    q_des, qd_des, qdd_des = run.reference
+    plant.reset(np.array(sc.trajectory.start, dtype=float), np.zeros(n), t[0])
     steps = sc.substeps
     limit = sc.torque_limit
     nle_data = robot.model.createData()
+    noise = run.noise
 
     log = {k: np.zeros((K, n)) for k in LOGGED}
     saturated = np.zeros((K, n), dtype=bool)
@@ -177,20 +248,23 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
     for k in range(K):
         tk = t[k]
         q, v = plant.q, plant.v
-        _check(sc, robot, tk, q, v, q_des[k])
+        bad = _check(sc, tk, q, v, q_des[k])
+        if bad:
+            return bad
         c0 = clock() if profile else 0.0
-        y = sc.encoder.measure(q, rng)
+        y = sc.encoder.measure(q, None if noise is None else noise[k])
         if k == 0:
             ctrl.reset(y)
         c1 = clock() if profile else 0.0
         tau_cmd = ctrl.step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
-        _check_torque(robot, tk, tau_cmd)
+        if not np.all(np.isfinite(tau_cmd)):
+            return diverged(sc, "torque", tk, int(np.argmin(np.isfinite(tau_cmd))), np.nan)
         tau = np.clip(tau_cmd, -limit, limit)
         c2 = clock() if profile else 0.0
         try:
             period = plant.advance(tau, steps)
-        except FrictionSolveError as exc:
-            raise SimulationDiverged(f"stopped at t = {tk:.4f} s: {exc}", t=tk, joint=None) from None
+        except FrictionSolveError:
+            return diverged(sc, "friction", tk, -1, np.nan)
         c3 = clock() if profile else 0.0
         log["q"][k] = q
         log["qd"][k] = v
@@ -218,8 +292,8 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
         timings["dynamics"] = plant.timings["dynamics"]
         timings["friction"] = plant.timings["friction"]
         timings["bookkeeping"] += plant_total - timings["dynamics"] - timings["friction"]
-    return make_result(sc, controller, t, (q_des, qd_des, qdd_des), log, saturated,
-                       time.perf_counter() - start, timings)
+    return make_result(sc, run.controller, t, run.reference, log, saturated,
+                       time.perf_counter() - run.start, timings)
 
 
 def soft_terms(sc: Scenario, model, data, tk: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -245,14 +319,6 @@ def make_result(sc: Scenario, controller: str, t, reference, log: dict, saturate
     )
 
 
-def _check_torque(robot, tk: float, tau_cmd: np.ndarray) -> None:
-    if not np.all(np.isfinite(tau_cmd)):
-        j = int(np.argmin(np.isfinite(tau_cmd)))
-        raise SimulationDiverged(
-            f"diverged at t = {tk:.4f} s on joint {j + 1} ({robot.joint_names[j]}): "
-            "the controller's torque is not finite", t=tk, joint=j)
-
-
 def frame_positions(output, q: np.ndarray) -> np.ndarray:
     """World position of ``output.frame`` along ``output.columns`` for each row of q, m."""
     model = output.model
@@ -266,20 +332,17 @@ def frame_positions(output, q: np.ndarray) -> np.ndarray:
     return x
 
 
-def _check(sc: Scenario, robot, tk: float, q: np.ndarray, v: np.ndarray, q_d: np.ndarray) -> None:
+def _check(sc: Scenario, tk: float, q: np.ndarray, v: np.ndarray,
+           q_d: np.ndarray) -> SimulationDiverged | None:
+    """The divergence of a state that is not finite or too far off, else None."""
     finite = np.isfinite(q) & np.isfinite(v)
     if not finite.all():
-        j = int(np.argmin(finite))
-        raise SimulationDiverged(
-            f"diverged at t = {tk:.4f} s on joint {j + 1} ({robot.joint_names[j]}): "
-            "the state is not finite", t=tk, joint=j)
+        return diverged(sc, "state", tk, int(np.argmin(finite)), np.nan)
     err = np.abs(q_d - q)
     j = int(np.argmax(err))
     if err[j] > sc.divergence_error:
-        raise SimulationDiverged(
-            f"diverged at t = {tk:.4f} s on joint {j + 1} ({robot.joint_names[j]}): tracking "
-            f"error {err[j]:.3g} rad exceeds report.divergence_error = {sc.divergence_error:g} rad",
-            t=tk, joint=j)
+        return diverged(sc, "error", tk, j, err[j])
+    return None
 
 
 def run_controllers(scenario: Scenario, controllers: list[str] | None = None, *,

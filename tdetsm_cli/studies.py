@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from . import metrics
+from . import compiled, metrics
 from .errors import SimulationDiverged, UserInputError
 from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
-from .batch import check_batchable, simulate_batch
+from .batch import simulate_batch
 from .simulation import SimulationResult, simulate
 
 SWEEP_PARAMS = {
@@ -54,7 +54,7 @@ def parse_values(text: str, option: str) -> list[float]:
 
 
 def default_workers() -> int:
-    """Worker processes by default: the machine's cores."""
+    """Workers by default: the machine's cores."""
     return os.cpu_count() or 1
 
 
@@ -66,34 +66,24 @@ def _run_task(task: tuple) -> SimulationResult | SimulationDiverged:
         return exc
 
 
-def _run_chunk(tasks: list[tuple]) -> list:
-    """Tasks of one worker: stepped together as a lockstep batch when they share a time grid
-    (the numbers are the same bit for bit), else one after another."""
-    scenarios = [load_scenario(path, overrides) for path, overrides, _ in tasks]
-    if len(tasks) > 1:
-        try:
-            check_batchable(scenarios)
-        except UserInputError:
-            return [_run_task(t) for t in tasks]
-        return simulate_batch([(sc, task[2], None) for sc, task in zip(scenarios, tasks)])
-    return [_run_task(t) for t in tasks]
-
-
 def run_tasks(tasks: list[tuple], workers: int | None = None) -> list:
-    """Run (scenario path, overrides, controller) tasks on ``workers`` processes; results in order.
+    """Run (scenario path, overrides, controller) tasks on ``workers`` cores; results in order.
 
-    The tasks are dealt out in contiguous chunks, one per worker; a chunk whose runs share a
-    time grid is stepped as one lockstep batch (``batch.py``).  Each run's numbers are the
-    same whatever the number of workers.  A divergence comes back as its ``SimulationDiverged``.
+    With the compiled core, the tasks are one lockstep batch (``batch.py``) on ``workers``
+    threads; without it, they go one by one to ``workers`` processes.  Each run's numbers are
+    the same whatever the number of workers.  A divergence comes back as its
+    ``SimulationDiverged``.
     """
     workers = default_workers() if workers is None else workers
     workers = max(1, min(workers, len(tasks)))
-    size = -(-len(tasks) // workers)
-    chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
-    if len(chunks) <= 1:
-        return _run_chunk(tasks) if tasks else []
-    with ProcessPoolExecutor(max_workers=len(chunks), mp_context=get_context("spawn")) as pool:
-        return [r for chunk in pool.map(_run_chunk, chunks) for r in chunk]
+    if not tasks:
+        return []
+    if compiled.library() is not None or workers == 1:
+        cases = [(load_scenario(path, overrides), controller, None)
+                 for path, overrides, controller in tasks]
+        return simulate_batch(cases, threads=workers)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        return list(pool.map(_run_task, tasks))
 
 
 def _compare_tasks(scenario, overrides, origin, controllers, payload):

@@ -1,9 +1,7 @@
 """Lockstep batches (tdetsm_cli/batch.py): a run in a batch is the same run alone, bit for bit."""
 
 import numpy as np
-import pytest
-
-from tdetsm_cli import SimulationDiverged, UserInputError, load_scenario, simulate
+from tdetsm_cli import SimulationDiverged, load_scenario, simulate
 from tdetsm_cli.batch import simulate_batch
 
 FIELDS = ("q", "qd", "y", "tau", "tau_cmd", "n_hat", "injection", "correction", "s", "soft",
@@ -58,8 +56,15 @@ def test_stick_slip_payload_and_saturation_on_the_puma():
     assert_same(batch, single)
 
 
-def test_runs_that_do_not_share_a_grid_are_refused():
-    a = load_scenario("sim-two", {"run.duration": 1.0})
-    b = load_scenario("sim-two", {"run.duration": 2.0})
-    with pytest.raises(UserInputError, match="cannot share a batch"):
-        simulate_batch([(a, "tsm", None), (b, "tsm", None)])
+def test_mixed_robots_and_grids_on_two_threads():
+    """Runs of different robots, durations and control periods share one batch; on one thread
+    or two, each equals its run alone, bit for bit (each thread takes every other run)."""
+    cases = [(load_scenario("sim-two", {"run.duration": 1.0}), "tsm", None),
+             (load_scenario("sim-two", {"run.duration": 2.0}), "jin", 4),
+             (load_scenario("sim-one", {"run.duration": 1.5}), "tsm", None),
+             (load_scenario("scara-chaotic", {"run.duration": 0.5}), "tsm", None),
+             (load_scenario("puma", {"run.duration": 0.7, "control.period": 2e-3,
+                                     "plant.step": 2e-3}), "hsia", None)]
+    single = [alone(*c) for c in cases]
+    assert_same(simulate_batch(cases, threads=1), single)
+    assert_same(simulate_batch(cases, threads=2), single)

@@ -196,7 +196,7 @@ def test_simulation_feeds_controller_only_measurements(monkeypatch):
 
     monkeypatch.setattr(TDEController, "step", spy)
     sc = load_scenario("sim-two", {"run.duration": 0.05, "startup.hold": 0.0})
-    r = simulate(sc, "tsm")
+    r = simulate(sc, "tsm", engine="python")  # the Python loop calls this class
     y = np.array(seen)
     assert np.array_equal(y, r.y)
     assert not np.array_equal(y, r.q)  # sim-two's noise of +-1e-6 rad is in what it saw

@@ -53,13 +53,24 @@ def test_quintic_rests_at_knots_and_holds_outside():
 def test_uniform_noise_is_bounded_seeded_and_centred():
     enc = Encoder(resolution=np.zeros(2), noise="uniform", noise_amplitude=np.full(2, 1e-6))
     q = np.array([0.3, -0.2])
-    ys = np.array([enc.measure(q, np.random.default_rng(5)) for _ in range(3)])
-    assert np.array_equal(ys[0], ys[1])  # same seed, same draw
-    rng = np.random.default_rng(7)
-    ys = np.array([enc.measure(q, rng) for _ in range(20000)])
+    a = enc.draw_noise(np.random.default_rng(5), 3, 2)
+    assert np.array_equal(a, enc.draw_noise(np.random.default_rng(5), 3, 2))  # same seed
+    # one (K, n) draw is K draws of n in turn: the compiled core is handed the whole array
+    rng = np.random.default_rng(5)
+    rows = [rng.uniform(-1.0, 1.0, size=2) * 1e-6 for _ in range(3)]
+    assert np.array_equal(a, np.array(rows))
+    noise = enc.draw_noise(np.random.default_rng(7), 20000, 2)
+    ys = np.array([enc.measure(q, row) for row in noise])
     assert np.all(np.abs(ys - q) <= 1e-6)
     # mean of U(-a, a) over 20000 draws: standard error a / sqrt(3 * 20000) = 4e-9
     assert np.all(np.abs((ys - q).mean(axis=0)) < 2e-8)
+
+
+def test_gaussian_noise_rows_are_sequential_draws():
+    enc = Encoder(resolution=np.zeros(3), noise="gaussian", noise_amplitude=np.full(3, 2e-6))
+    rng = np.random.default_rng(11)
+    rows = [rng.standard_normal(size=3) * 2e-6 for _ in range(50)]
+    assert np.array_equal(enc.draw_noise(np.random.default_rng(11), 50, 3), np.array(rows))
 
 
 def test_quantization_rounds_to_counts():
@@ -67,7 +78,7 @@ def test_quantization_rounds_to_counts():
     assert r == pytest.approx(2 * np.pi / 409600, rel=1e-15)
     enc = Encoder(resolution=np.array([r, 0.0]), noise="none", noise_amplitude=np.zeros(2))
     q = np.array([0.123456789, 0.123456789])
-    y = enc.measure(q, np.random.default_rng(0))
+    y = enc.measure(q)
     assert abs(y[0] - q[0]) <= r / 2 and y[1] == q[1]
     k = y[0] / r
     assert abs(k - round(k)) < 1e-9  # a whole number of counts

@@ -1,0 +1,106 @@
+"""The benchmark behind ``tdetsm bench``: real-time factors, where the time goes, batches.
+
+Every figure is measured on the machine it runs on, in one process, so that ratios between
+cases of one run are fair on a shared machine.  A single case is timed three times and the
+median kept (one run where the Python implementation runs).  A batch case is a gamma x beta x
+seed study: run i has gamma = 0.1 + 0.1 (i mod 10), beta = the scenario's x (1 + (i div 10)
+mod 10) and seed i + 1, stepped as lockstep batches of at most ``CHUNK`` runs (the logs of a
+100-run chunk of ``puma`` take about 0.5 GB) on ``workers`` threads; its wall time includes
+loading the scenarios and building the results.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from . import compiled
+from .batch import simulate_batch
+from .controllers import gains_for
+from .errors import SimulationDiverged
+from .scenarios import load_scenario
+from .simulation import simulate
+
+CHUNK = 100
+
+
+def engine() -> dict:
+    """Which engine runs, and what building or loading it cost in this process, s."""
+    t0 = time.perf_counter()
+    lib = compiled.library()
+    return {"engine": "compiled" if lib is not None else "python",
+            "compile_seconds": compiled.build_seconds,
+            "load_seconds": time.perf_counter() - t0 - compiled.build_seconds,
+            "reason": compiled.reason()}
+
+
+def _values(duration: float | None) -> tuple[dict, dict]:
+    values = {"run.duration": duration} if duration else {}
+    return values, {"run.duration": "--duration"}
+
+
+def single_case(name: str, controller: str, duration: float | None = None) -> dict:
+    """One run's real-time factor, its controller's cost per step and the shares of its time."""
+    values, origin = _values(duration)
+    sc = load_scenario(name, values, origin)
+    fast = sc.integrator == "rk4-events" and compiled.engine_for(sc.robot)
+    walls = []
+    for _ in range(3 if fast else 1):
+        t0 = time.perf_counter()
+        res = simulate(sc, controller)
+        walls.append(time.perf_counter() - t0)
+    wall = statistics.median(walls)
+    prof = simulate(sc, controller, profile=True)
+    total = sum(prof.timings.values()) or 1.0
+    periods = len(res.t)
+    if fast:  # the compiled controller alone, over this run's measurements
+        g = gains_for(controller, sc.gains)
+        per_step = compiled.controller_steps(g, res.y, res.q_des, res.qd_des, res.qdd_des, res.tau)[2]
+    else:
+        per_step = prof.timings["controller"] / periods
+    simulated = sc.hold + sc.duration
+    return {
+        "name": sc.name, "controller": controller, "engine": "compiled" if fast else "python",
+        "integrator": sc.integrator, "plant_step": sc.plant_step,
+        "plant_steps": int(round(simulated / sc.plant_step)),
+        "sim_seconds": simulated, "wall_seconds": wall, "realtime_factor": simulated / wall,
+        "controller_us_per_step": 1e6 * per_step,
+        "shares": {k: v / total for k, v in prof.timings.items()},
+    }
+
+
+def study_overrides(sc, i: int) -> dict:
+    """Run i of the benchmark's gamma x beta x seed study (module docstring)."""
+    return {"run.seed": i + 1, "control.gamma": round(0.1 + 0.1 * (i % 10), 12),
+            "control.beta": (sc.gains.beta * (1 + (i // 10) % 10)).tolist()}
+
+
+def batch_case(name: str, controller: str, runs: int, workers: int,
+               duration: float | None = None) -> dict:
+    """Aggregate simulated seconds per wall second of a ``runs``-run study on ``workers``."""
+    values, origin = _values(duration)
+    base = load_scenario(name, values, origin)
+    path = str(base.path.resolve())
+    finished = 0
+    t0 = time.perf_counter()
+    for first in range(0, runs, CHUNK):
+        cases = [(load_scenario(path, dict(values, **study_overrides(base, i))), controller, None)
+                 for i in range(first, min(runs, first + CHUNK))]
+        outcomes = simulate_batch(cases, threads=workers)
+        finished += sum(1 for o in outcomes if not isinstance(o, SimulationDiverged))
+        del outcomes, cases
+    wall = time.perf_counter() - t0
+    simulated = base.hold + base.duration
+    return {
+        "name": base.name, "controller": controller, "integrator": base.integrator,
+        "plant_step": base.plant_step, "runs": runs, "workers": workers, "finished": finished,
+        "sim_seconds": simulated * runs, "wall_seconds": wall,
+        "realtime_factor": simulated * runs / wall, "runs_per_second": runs / wall,
+    }
+
+
+def scaling_cases(name: str, controller: str, sizes=(1, 10, 100, 1000),
+                  workers=(1, 2), duration: float | None = None) -> list[dict]:
+    """The batch cases of every size on every worker count."""
+    return [batch_case(name, controller, n, w, duration) for n in sizes for w in workers]
+

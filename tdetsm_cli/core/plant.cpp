@@ -1,0 +1,748 @@
+// The compiled simulation core: the event-located RK4 plant of eventplant.py, the Moreau
+// fallback of plant.py, the sensor, the controller (controller.hpp) and the loop of
+// simulation.py, for one run or a lockstep batch of runs.  Pinocchio is the dynamics engine:
+// its ABA, CRBA and non-linear effects, from its headers, on a model rebuilt here joint by
+// joint from the Python model (compiled.py hands over the joint types, placements,
+// inertias, armature and gravity).  Each function says which Python function it mirrors;
+// the algorithms are documented there.
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+
+#include "controller.hpp"
+#include "friction.hpp"
+
+namespace tdetsm {
+
+// The joints an arm may have: revolute and prismatic, axis-aligned or not.  A small joint
+// collection keeps the compile short; pinocchio's models reference the mimic joint, so it is
+// in the list (never used).
+template <typename _Scalar, int _Options>
+struct ArmJoints {
+  typedef _Scalar Scalar;
+  static constexpr int Options = _Options;
+  typedef pinocchio::JointModelRevoluteTpl<Scalar, Options, 0> JointModelRX;
+  typedef pinocchio::JointModelRevoluteTpl<Scalar, Options, 1> JointModelRY;
+  typedef pinocchio::JointModelRevoluteTpl<Scalar, Options, 2> JointModelRZ;
+  typedef pinocchio::JointModelRevoluteUnalignedTpl<Scalar, Options> JointModelRevoluteUnaligned;
+  typedef pinocchio::JointModelPrismaticTpl<Scalar, Options, 0> JointModelPX;
+  typedef pinocchio::JointModelPrismaticTpl<Scalar, Options, 1> JointModelPY;
+  typedef pinocchio::JointModelPrismaticTpl<Scalar, Options, 2> JointModelPZ;
+  typedef pinocchio::JointModelPrismaticUnalignedTpl<Scalar, Options> JointModelPrismaticUnaligned;
+  typedef boost::variant<JointModelRX, JointModelRY, JointModelRZ, JointModelRevoluteUnaligned,
+                         JointModelPX, JointModelPY, JointModelPZ, JointModelPrismaticUnaligned,
+                         boost::recursive_wrapper<pinocchio::JointModelMimicTpl<Scalar, Options, ArmJoints>>>
+      JointModelVariant;
+  typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 0> JointDataRX;
+  typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 1> JointDataRY;
+  typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 2> JointDataRZ;
+  typedef pinocchio::JointDataRevoluteUnalignedTpl<Scalar, Options> JointDataRevoluteUnaligned;
+  typedef pinocchio::JointDataPrismaticTpl<Scalar, Options, 0> JointDataPX;
+  typedef pinocchio::JointDataPrismaticTpl<Scalar, Options, 1> JointDataPY;
+  typedef pinocchio::JointDataPrismaticTpl<Scalar, Options, 2> JointDataPZ;
+  typedef pinocchio::JointDataPrismaticUnalignedTpl<Scalar, Options> JointDataPrismaticUnaligned;
+  typedef boost::variant<JointDataRX, JointDataRY, JointDataRZ, JointDataRevoluteUnaligned,
+                         JointDataPX, JointDataPY, JointDataPZ, JointDataPrismaticUnaligned,
+                         boost::recursive_wrapper<pinocchio::JointDataMimicTpl<Scalar, Options, ArmJoints>>>
+      JointDataVariant;
+};
+
+typedef pinocchio::ModelTpl<double, 0, ArmJoints> Model;
+typedef pinocchio::DataTpl<double, 0, ArmJoints> Data;
+typedef ArmJoints<double, 0> J;
+typedef Eigen::Matrix<double, Eigen::Dynamic, 1, 0, MAXJ, 1> Vec;
+typedef Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, MAXJ, MAXJ> Mat;
+
+constexpr double DECIDE_STEP = 1e-6;  // eventplant.py
+constexpr int MAX_EVENTS = 40;
+constexpr int LOCATE_ITER = 60;
+constexpr int FALLBACK_STEPS = 100;
+
+}  // namespace tdetsm
+
+using namespace tdetsm;
+
+extern "C" {
+
+// Everything one run needs, laid out by compiled.py (ctypes.Structure of the same order).
+// Arrays are C-contiguous doubles; (K, n) arrays row per control instant.
+struct RunSpec {
+  int n;
+  // the model: per joint, its type (0-2 revolute x/y/z, 3 revolute about axis, 4-6 prismatic
+  // x/y/z, 7 prismatic along axis), axis (3), parent joint (0 = the world), placement in the
+  // parent (R row-major, then p: 12), inertia (mass, lever (3), rotational inertia about the
+  // centre of mass, row-major (9): 13), armature; gravity (3)
+  const int* joint_type;
+  const double* axis;
+  const int* parent;
+  const double* placement;
+  const double* inertia;
+  const double* armature;
+  const double* gravity;
+  // friction (n each)
+  const double *B, *Fc, *Fs, *vs;
+  // disturbance terms in order: kind 0 spring K (a) rest (b), 1 sine A (a) f phi, 2 constant (a)
+  int n_terms;
+  const int* term_kind;
+  const double *term_a, *term_b, *term_f, *term_phi;
+  // controller
+  const double *m_bar, *k_p, *k_d, *beta, *gamma;
+  double lpf_cutoff;  // < 0: none
+  // sensor: additive noise (K, n) or null; resolution (n), 0 = not quantized
+  const double* noise;
+  const double* resolution;
+  const double* torque_limit;  // (n), inf for none
+  // the time grid and the reference
+  int K;
+  const double* t;
+  double L, h;
+  int substeps;
+  const double *q_des, *qd_des, *qdd_des, *q0;
+  double divergence_error;
+  int profile;
+  // outputs (K, n)
+  double *q, *qd, *y, *tau_cmd, *tau, *n_hat, *injection, *correction, *s, *soft, *hard;
+  unsigned char* saturated;
+  // status: 0 finished, 1 state not finite, 2 error beyond divergence_error, 3 torque not
+  // finite, 4 no consistent friction modes, 5 the model cannot be built here
+  int status, fail_k, fail_joint;
+  double fail_value;
+  long events, fallbacks;
+  double time_controller, time_plant, time_events, time_sensor, time_log;  // s, when profile
+};
+
+}  // extern "C"
+
+namespace tdetsm {
+
+struct Disturbance {
+  int n = 0;
+  std::vector<int> kind;
+  std::vector<Vec> a, b;
+  std::vector<double> f, phi;
+
+  // tau_d(t, q, v): the terms summed in order (disturbance.py)
+  Vec torque(double t, const Vec& q) const {
+    Vec total = Vec::Zero(n);
+    for (size_t k = 0; k < kind.size(); ++k) {
+      Vec term(n);
+      if (kind[k] == 0)
+        term = a[k].cwiseProduct(q - b[k]);
+      else if (kind[k] == 1)
+        term = a[k] * std::sin(2.0 * M_PI * f[k] * t + phi[k]);
+      else
+        term = a[k];
+      total = k == 0 ? term : Vec(total + term);
+    }
+    return total;
+  }
+};
+
+struct Stage {
+  Vec a, f, d;  // acceleration, dry friction (holding torque on stuck joints), tau_d
+};
+
+typedef std::array<bool, MAXJ> Mask;
+
+inline bool any(const Mask& m, int n) {
+  for (int i = 0; i < n; ++i)
+    if (m[i]) return true;
+  return false;
+}
+
+// One arm: the model and data, friction, disturbance; the state and modes of eventplant.py.
+struct Arm {
+  Model model;
+  std::unique_ptr<Data> data;
+  int n = 0;
+  Friction fr;
+  Disturbance dist;
+  FrictionSolver decider;
+  Mask dry{};
+  double h = 0.0;
+  // state
+  double t = 0.0;
+  Vec q, v, sigma;
+  Mask stuck{};
+  bool decided = false;
+  long events = 0, fallbacks = 0;
+  double time_events = 0.0;
+  bool profile = false;
+
+  bool build(const RunSpec& r) {
+    n = r.n;
+    if (n < 1 || n > MAXJ) return false;
+    model = Model();
+    for (int i = 0; i < n; ++i) {
+      const double* P = r.placement + 12 * i;
+      Eigen::Matrix3d R;
+      R << P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8];
+      pinocchio::SE3 M(R, Eigen::Vector3d(P[9], P[10], P[11]));
+      Eigen::Vector3d axis(r.axis[3 * i], r.axis[3 * i + 1], r.axis[3 * i + 2]);
+      const int parent = r.parent[i];
+      const std::string name = "j" + std::to_string(i + 1);
+      pinocchio::JointIndex id;
+      switch (r.joint_type[i]) {
+        case 0: id = model.addJoint(parent, J::JointModelRX(), M, name); break;
+        case 1: id = model.addJoint(parent, J::JointModelRY(), M, name); break;
+        case 2: id = model.addJoint(parent, J::JointModelRZ(), M, name); break;
+        case 3: id = model.addJoint(parent, J::JointModelRevoluteUnaligned(axis), M, name); break;
+        case 4: id = model.addJoint(parent, J::JointModelPX(), M, name); break;
+        case 5: id = model.addJoint(parent, J::JointModelPY(), M, name); break;
+        case 6: id = model.addJoint(parent, J::JointModelPZ(), M, name); break;
+        case 7: id = model.addJoint(parent, J::JointModelPrismaticUnaligned(axis), M, name); break;
+        default: return false;
+      }
+      const double* I = r.inertia + 13 * i;
+      Eigen::Matrix3d Ic;
+      Ic << I[4], I[5], I[6], I[7], I[8], I[9], I[10], I[11], I[12];
+      model.inertias[id] = pinocchio::Inertia(I[0], Eigen::Vector3d(I[1], I[2], I[3]), Ic);
+    }
+    if (model.nv != n) return false;
+    for (int i = 0; i < n; ++i) model.armature[i] = r.armature[i];
+    model.gravity.linear(Eigen::Vector3d(r.gravity[0], r.gravity[1], r.gravity[2]));
+    data.reset(new Data(model));
+    fr.n = n;
+    for (int i = 0; i < n; ++i) {
+      fr.B[i] = r.B[i];
+      fr.Fc[i] = r.Fc[i];
+      fr.Fs[i] = r.Fs[i];
+      fr.vs[i] = r.vs[i];
+      fr.stribeck = fr.stribeck || r.Fs[i] > r.Fc[i];
+      dry[i] = r.Fs[i] > 0.0;
+    }
+    decider = FrictionSolver(fr, DECIDE_STEP);
+    dist.n = n;
+    for (int k = 0; k < r.n_terms; ++k) {
+      dist.kind.push_back(r.term_kind[k]);
+      dist.a.push_back(Eigen::Map<const Eigen::VectorXd>(r.term_a + k * n, n));
+      dist.b.push_back(Eigen::Map<const Eigen::VectorXd>(r.term_b + k * n, n));
+      dist.f.push_back(r.term_f[k]);
+      dist.phi.push_back(r.term_phi[k]);
+    }
+    h = r.h;
+    profile = r.profile != 0;
+    return true;
+  }
+
+  void reset(const Vec& q0, const Vec& v0, double t0) {
+    q = q0;
+    v = v0;
+    t = t0;
+    sigma = Vec(n);
+    for (int i = 0; i < n; ++i) {
+      stuck[i] = v[i] == 0.0;
+      sigma[i] = sgn(v[i]);
+    }
+    decided = false;
+  }
+
+  Mat mass_matrix(const Vec& qq) {  // M(q), mirrored from the upper triangle crba fills
+    pinocchio::crba(model, *data, qq);
+    Mat M = data->M;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < i; ++j) M(i, j) = M(j, i);
+    return M;
+  }
+
+  Vec nle(const Vec& qq, const Vec& vv) { return pinocchio::nonLinearEffects(model, *data, qq, vv); }
+
+  // EventPlant._accel
+  void accel(double tt, const Vec& qq, const Vec& vv, const Vec& tau, const Mask& st,
+             const Vec& sg, Stage& out) {
+    out.d = dist.torque(tt, qq);
+    Vec f_dry(n);
+    const bool any_stuck = any(st, n);
+    for (int i = 0; i < n; ++i) f_dry[i] = st[i] ? 0.0 : fr.level(i, vv[i]) * sg[i];
+    Vec u(n);
+    for (int i = 0; i < n; ++i) u[i] = tau[i] - out.d[i] - fr.B[i] * vv[i] - f_dry[i];
+    if (!any_stuck) {
+      out.a = pinocchio::aba(model, *data, qq, vv, u);
+      out.f = f_dry;
+      return;
+    }
+    Mat M = mass_matrix(qq);
+    Vec rhs = u - nle(qq, vv);
+    out.a = Vec::Zero(n);
+    int F[MAXJ], m = 0;
+    for (int i = 0; i < n; ++i)
+      if (!st[i]) F[m++] = i;
+    if (m > 0) {
+      Mat A(m, m);
+      Vec b(m);
+      for (int x = 0; x < m; ++x) {
+        b[x] = rhs[F[x]];
+        for (int y = 0; y < m; ++y) A(x, y) = M(F[x], F[y]);
+      }
+      Vec sol = A.llt().solve(b);
+      for (int x = 0; x < m; ++x) out.a[F[x]] = sol[x];
+    }
+    Vec lam = rhs - M * out.a;
+    out.f = Vec(n);
+    for (int i = 0; i < n; ++i) out.f[i] = st[i] ? lam[i] : f_dry[i];
+  }
+
+  // rk4_step in fixed modes, the stuck joints' velocities kept at zero (EventPlant._rk4)
+  void rk4(double tt, const Vec& qq, const Vec& vv, const Vec& tau, const Mask& st, const Vec& sg,
+           double H, const Stage& k1, Vec& q_new, Vec& v_new, Vec& f_int, Vec& d_int) {
+    Stage k2, k3, k4;
+    Vec q2 = qq + 0.5 * H * vv, v2 = vv + 0.5 * H * k1.a;
+    accel(tt + 0.5 * H, q2, v2, tau, st, sg, k2);
+    Vec q3 = qq + 0.5 * H * v2, v3 = vv + 0.5 * H * k2.a;
+    accel(tt + 0.5 * H, q3, v3, tau, st, sg, k3);
+    Vec q4 = qq + H * v3, v4 = vv + H * k3.a;
+    accel(tt + H, q4, v4, tau, st, sg, k4);
+    const double w = H / 6.0;
+    q_new = qq + w * (vv + 2.0 * v2 + 2.0 * v3 + v4);
+    v_new = vv + w * (k1.a + 2.0 * k2.a + 2.0 * k3.a + k4.a);
+    f_int = w * (k1.f + 2.0 * k2.f + 2.0 * k3.f + k4.f);
+    d_int = w * (k1.d + 2.0 * k2.d + 2.0 * k3.d + k4.d);
+    for (int i = 0; i < n; ++i)
+      if (st[i]) v_new[i] = 0.0;
+  }
+
+  // EventPlant._event_values
+  Vec event_values(const Vec& vv, const Mask& st, const Vec& sg, const Stage* k) const {
+    Vec g(n);
+    const bool use = k && any(st, n);
+    for (int i = 0; i < n; ++i)
+      g[i] = (use && st[i]) ? fr.Fs[i] - std::fabs(k->f[i]) : vv[i] * sg[i];
+    return g;
+  }
+
+  // EventPlant._triggered
+  Mask triggered(const Vec& vv, const Mask& st, const Vec& sg, const Stage* k) const {
+    Mask out{};
+    const bool any_stuck = any(st, n);
+    for (int i = 0; i < n; ++i) {
+      const bool slid_through = !st[i] && dry[i] && vv[i] * sg[i] < 0.0;
+      const bool breaks = any_stuck && st[i] &&
+                          std::fabs(k->f[i]) > fr.Fs[i] * (1.0 + 1e-12) + 1e-300;
+      out[i] = slid_through || breaks;
+    }
+    return out;
+  }
+
+  // EventPlant._locate: fraction of the step at (just after) the first event
+  double locate(double tt, const Vec& qq, const Vec& vv, const Vec& tau, const Mask& st,
+                const Vec& sg, double H, const Stage& k1, const Vec& v_end, const Stage& k_end,
+                Mask trig) {
+    Vec g0 = event_values(vv, st, sg, &k1);
+    Vec g1 = event_values(v_end, st, sg, &k_end);
+    Vec scale(n);
+    for (int i = 0; i < n; ++i) {
+      scale[i] = trig[i] ? std::fabs(g0[i]) + std::fabs(g1[i]) : 1.0;
+      if (scale[i] == 0.0) scale[i] = 1.0;
+    }
+    auto gmin = [&](const Vec& g, const Mask& tr) {
+      double m = INFINITY;
+      for (int i = 0; i < n; ++i)
+        if (tr[i]) m = std::min(m, g[i] / scale[i]);
+      return m;
+    };
+    double lo = 0.0, hi = 1.0;
+    double glo = gmin(g0, trig), ghi = gmin(g1, trig);
+    int last = 0;
+    Vec qm, vm, fi, di;
+    Stage km;
+    for (int it = 0; it < LOCATE_ITER; ++it) {
+      if (hi - lo <= 1e-10) break;
+      double mid;
+      if (glo > 0.0 && ghi < 0.0) {
+        mid = hi - ghi * (hi - lo) / (ghi - glo);  // false position
+        mid = std::min(std::max(mid, lo + 1e-12), hi - 1e-12);
+      } else {
+        mid = 0.5 * (lo + hi);
+      }
+      rk4(tt, qq, vv, tau, st, sg, mid * H, k1, qm, vm, fi, di);
+      accel(tt + mid * H, qm, vm, tau, st, sg, km);
+      const double gm = gmin(event_values(vm, st, sg, &km), trig);
+      Mask tm = triggered(vm, st, sg, &km);
+      bool other = false, some = false;
+      for (int i = 0; i < n; ++i) {
+        other = other || (tm[i] && !trig[i]);
+        some = some || tm[i];
+      }
+      if (other) {  // another joint's event comes first: bisect towards it
+        hi = mid;
+        ghi = -1.0;
+        trig = tm;
+        last = 0;
+        continue;
+      }
+      if (some) {
+        hi = mid;
+        ghi = std::min(gm, -1e-300);
+        if (last == -1) glo *= 0.5;  // Illinois
+        last = -1;
+      } else {
+        lo = mid;
+        glo = std::max(gm, 1e-300);
+        if (last == 1) ghi *= 0.5;
+        last = 1;
+      }
+    }
+    return hi;
+  }
+
+  // EventPlant._decide: new (stuck, sigma) at an event state
+  bool decide(double tt, const Vec& qq, const Vec& vv, const Vec& tau, Mask& st, Vec& sg,
+              const Mask& forced) {
+    Vec tau_d = dist.torque(tt, qq);
+    Vec a_free = pinocchio::aba(model, *data, qq, vv, tau - tau_d);
+    pinocchio::crba(model, *data, qq);
+    Mat M = data->M;  // upper triangle read
+    double vb[MAXJ], vf[MAXJ], vn[MAXJ], pd[MAXJ], pv[MAXJ];
+    bool at_rest[MAXJ];
+    for (int i = 0; i < n; ++i) {
+      vb[i] = vv[i];
+      vf[i] = vv[i] + DECIDE_STEP * a_free[i];
+      at_rest[i] = vv[i] == 0.0;
+    }
+    if (!decider.solve(vb, vf, M.data(), at_rest, vn, pd, pv)) return false;
+    Mask new_stuck{};
+    Vec new_sigma(n);
+    Mask keep{};
+    for (int i = 0; i < n; ++i) {
+      new_stuck[i] = at_rest[i] && vn[i] == 0.0;
+      new_sigma[i] = at_rest[i] ? sgn(vn[i]) : sgn(vv[i]);
+      keep[i] = forced[i] && st[i] && new_stuck[i];
+    }
+    if (any(keep, n)) {  // a tie at F_s to round-off: slip the way the holding torque pushes
+      Stage k;
+      accel(tt, qq, vv, tau, st, sg, k);
+      for (int i = 0; i < n; ++i)
+        if (keep[i]) {
+          new_stuck[i] = false;
+          new_sigma[i] = -sgn(k.f[i]);
+        }
+    }
+    st = new_stuck;
+    sg = new_sigma;
+    return true;
+  }
+
+  // EventPlant._fallback: the rest of a period with the Moreau scheme of plant.py
+  bool fallback(double tt, double t_end, Vec& qq, Vec& vv, const Vec& tau, Mask& st,
+                Vec& d_rest, Vec& f_rest) {
+    ++fallbacks;
+    const int steps = FALLBACK_STEPS;
+    const double hs = (t_end - tt) / steps;
+    FrictionSolver solver(fr, hs);
+    Vec dry_sum = Vec::Zero(n), dist_sum = Vec::Zero(n);
+    bool stk[MAXJ];
+    for (int i = 0; i < n; ++i) stk[i] = vv[i] == 0.0;
+    for (int k = 0; k < steps; ++k) {
+      Vec tau_d = dist.torque(tt + k * hs, qq);
+      Vec a = pinocchio::aba(model, *data, qq, vv, tau - tau_d);
+      pinocchio::crba(model, *data, qq);
+      Mat M = data->M;
+      double vb[MAXJ], vf[MAXJ], vn[MAXJ], pd[MAXJ], pv[MAXJ];
+      for (int i = 0; i < n; ++i) {
+        vb[i] = vv[i];
+        vf[i] = vv[i] + hs * a[i];
+      }
+      if (!solver.solve(vb, vf, M.data(), stk, vn, pd, pv)) return false;
+      for (int i = 0; i < n; ++i) {
+        vv[i] = vn[i];
+        stk[i] = vn[i] == 0.0;
+        qq[i] = qq[i] + hs * vv[i];
+        dry_sum[i] -= pd[i];
+      }
+      dist_sum += tau_d;
+    }
+    const double T = t_end - tt;
+    for (int i = 0; i < n; ++i) st[i] = stk[i];
+    d_rest = (dist_sum / steps) * T;
+    f_rest = (dry_sum / T) * T;
+    return true;
+  }
+
+  // EventPlant.advance: hold tau over `steps` RK4 steps of h; the period's mean dry friction
+  bool advance(const Vec& tau, int steps, Vec& dry_mean) {
+    const double T = steps * h;
+    const double t0 = t;
+    const double t_end = t0 + T;
+    Vec dry_sum = Vec::Zero(n), dist_sum = Vec::Zero(n);
+    const Mask none{};
+    if (!decided) {
+      if (!decide(t0, q, v, tau, stuck, sigma, none)) return false;
+      decided = true;
+    }
+    Stage k1, k_end, ke;
+    accel(t0, q, v, tau, stuck, sigma, k1);
+    Mask trig = triggered(v, stuck, sigma, &k1);
+    if (any(trig, n)) {  // the new torque breaks a stuck joint away at once
+      if (!decide(t0, q, v, tau, stuck, sigma, trig)) return false;
+      accel(t0, q, v, tau, stuck, sigma, k1);
+    }
+    double tt = t0;
+    int ev = 0;
+    int k = 0;
+    Vec q1, v1, f_int, d_int;
+    while (k < steps) {
+      const double target = t0 + (k + 1) * h;
+      const double H = target - tt;
+      rk4(tt, q, v, tau, stuck, sigma, H, k1, q1, v1, f_int, d_int);
+      const bool last = k == steps - 1;
+      const bool have_end = any(stuck, n) || !last;
+      if (have_end) accel(target, q1, v1, tau, stuck, sigma, k_end);
+      trig = triggered(v1, stuck, sigma, have_end ? &k_end : nullptr);
+      if (!any(trig, n)) {
+        q = q1;
+        v = v1;
+        tt = target;
+        if (have_end) k1 = k_end;
+        dry_sum += f_int;
+        dist_sum += d_int;
+        ++k;
+        continue;
+      }
+      auto c0 = std::chrono::steady_clock::now();
+      if (!have_end) accel(target, q1, v1, tau, stuck, sigma, k_end);
+      const double hi = locate(tt, q, v, tau, stuck, sigma, H, k1, v1, k_end, trig);
+      const double He = hi * H;
+      Vec qn, vn;
+      rk4(tt, q, v, tau, stuck, sigma, He, k1, qn, vn, f_int, d_int);
+      q = qn;
+      v = vn;
+      tt = tt + He;
+      dry_sum += f_int;
+      dist_sum += d_int;
+      accel(tt, q, v, tau, stuck, sigma, ke);
+      trig = triggered(v, stuck, sigma, &ke);
+      for (int i = 0; i < n; ++i)
+        if (trig[i] && !stuck[i]) v[i] = 0.0;  // a sliding joint reaching rest: exactly at rest
+      if (!decide(tt, q, v, tau, stuck, sigma, trig)) return false;
+      accel(tt, q, v, tau, stuck, sigma, k1);
+      ++ev;
+      ++events;
+      if (profile)
+        time_events += std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+      if (ev > MAX_EVENTS) {
+        if (t_end - tt > 1e-9 * T) {  // the rest of the period to the Moreau scheme
+          Vec d_rest, f_rest;
+          if (!fallback(tt, t_end, q, v, tau, stuck, d_rest, f_rest)) return false;
+          dry_sum += f_rest;
+          dist_sum += d_rest;
+          for (int i = 0; i < n; ++i) sigma[i] = sgn(v[i]);
+          decided = false;
+        }
+        break;
+      }
+    }
+    t = t_end;
+    dry_mean = dry_sum / T;
+    return true;
+  }
+};
+
+// One run of simulation.py's loop, advanced one control period at a time (so that a batch
+// can step its runs in lockstep).
+struct Run {
+  RunSpec* r;
+  Arm arm;
+  TDEController ctrl;
+  int n = 0;
+  int k = 0;
+  bool done = false;
+  Vec tau_prev;
+  bool have_prev = false;
+
+  bool init(RunSpec* spec) {
+    r = spec;
+    r->status = 0;
+    r->events = r->fallbacks = 0;
+    r->time_controller = r->time_plant = r->time_events = r->time_sensor = r->time_log = 0.0;
+    if (!arm.build(*r)) {
+      r->status = 5;
+      done = true;
+      return false;
+    }
+    n = r->n;
+    Gains& g = ctrl.g;
+    g.n = n;
+    for (int i = 0; i < n; ++i) {
+      g.m_bar[i] = r->m_bar[i];
+      g.k_p[i] = r->k_p[i];
+      g.k_d[i] = r->k_d[i];
+      g.beta[i] = r->beta[i];
+      g.gamma[i] = r->gamma[i];
+    }
+    g.L = r->L;
+    g.lpf_cutoff = r->lpf_cutoff;
+    arm.reset(Eigen::Map<const Eigen::VectorXd>(r->q0, n), Vec::Zero(n), r->t[0]);
+    done = r->K == 0;
+    return true;
+  }
+
+  void fail(int status, int joint, double value) {
+    r->status = status;
+    r->fail_k = k;
+    r->fail_joint = joint;
+    r->fail_value = value;
+    done = true;
+  }
+
+  // simulation.py's loop body for instant k
+  void step() {
+    using clock = std::chrono::steady_clock;
+    const bool prof = r->profile != 0;
+    auto c0 = prof ? clock::now() : clock::time_point();
+    const double tk = r->t[k];
+    const int off = k * n;
+    const Vec q = arm.q, v = arm.v;
+    // _check: a finite state, the error within divergence_error
+    for (int i = 0; i < n; ++i)
+      if (!(std::isfinite(q[i]) && std::isfinite(v[i]))) return fail(1, i, NAN);
+    int jmax = 0;
+    double emax = -1.0;
+    for (int i = 0; i < n; ++i) {
+      const double e = std::fabs(r->q_des[off + i] - q[i]);
+      if (e > emax) {  // the first largest, as np.argmax
+        emax = e;
+        jmax = i;
+      }
+    }
+    if (emax > r->divergence_error) return fail(2, jmax, emax);
+    // sensor (sensors.py): y = Q(q + noise)
+    double y[MAXJ];
+    for (int i = 0; i < n; ++i) {
+      double yi = q[i];
+      if (r->noise) yi = yi + r->noise[off + i];
+      const double res = r->resolution[i];
+      y[i] = res > 0.0 ? std::nearbyint(yi / res) * res : yi;
+    }
+    if (k == 0) ctrl.reset(y);
+    auto c1 = prof ? clock::now() : clock::time_point();
+    double tau_cmd[MAXJ];
+    ctrl.step(y, r->q_des + off, r->qd_des + off, r->qdd_des + off,
+              have_prev ? tau_prev.data() : nullptr, tau_cmd);
+    auto c2 = prof ? clock::now() : clock::time_point();
+    for (int i = 0; i < n; ++i)
+      if (!std::isfinite(tau_cmd[i])) return fail(3, i, NAN);
+    Vec tau(n);
+    for (int i = 0; i < n; ++i) {
+      const double lim = r->torque_limit[i];
+      tau[i] = std::min(std::max(tau_cmd[i], -lim), lim);
+    }
+    Vec dry;
+    const double te0 = arm.time_events;
+    if (!arm.advance(tau, r->substeps, dry)) return fail(4, -1, NAN);
+    auto c3 = prof ? clock::now() : clock::time_point();
+    // the log
+    Vec soft = arm.nle(q, v);
+    Vec tau_d = arm.dist.torque(tk, q);
+    for (int i = 0; i < n; ++i) {
+      r->q[off + i] = q[i];
+      r->qd[off + i] = v[i];
+      r->y[off + i] = y[i];
+      r->tau_cmd[off + i] = tau_cmd[i];
+      r->tau[off + i] = tau[i];
+      r->n_hat[off + i] = ctrl.n_hat[i];
+      r->injection[off + i] = ctrl.injection[i];
+      r->correction[off + i] = ctrl.correction[i];
+      r->s[off + i] = ctrl.s[i];
+      r->soft[off + i] = soft[i] + arm.fr.B[i] * v[i] + tau_d[i];  // soft_terms
+      r->hard[off + i] = dry[i];
+      r->saturated[off + i] = tau[i] != tau_cmd[i];
+    }
+    tau_prev = tau;
+    have_prev = true;
+    r->events = arm.events;
+    r->fallbacks = arm.fallbacks;
+    if (prof) {
+      auto c4 = clock::now();
+      auto sec = [](clock::duration d) { return std::chrono::duration<double>(d).count(); };
+      const double ev = arm.time_events - te0;
+      r->time_sensor += sec(c1 - c0);
+      r->time_controller += sec(c2 - c1);
+      r->time_plant += sec(c3 - c2) - ev;
+      r->time_events += ev;
+      r->time_log += sec(c4 - c3);
+    }
+    ++k;
+    if (k >= r->K) done = true;
+  }
+};
+
+}  // namespace tdetsm
+
+extern "C" {
+
+// Run `count` runs in lockstep, each control period for all of them in turn, on `threads`
+// threads (each thread takes every threads-th run).  A run that fails stops; the others go
+// on.  Each run's arithmetic is its own, so the numbers do not depend on the grouping.
+void tdetsm_run_batch(RunSpec** specs, int count, int threads) {
+  auto work = [&](int first) {
+    std::vector<std::unique_ptr<Run>> runs;
+    for (int i = first; i < count; i += threads) {
+      runs.emplace_back(new Run());
+      runs.back()->init(specs[i]);
+    }
+    bool active = true;
+    while (active) {
+      active = false;
+      for (auto& run : runs)
+        if (!run->done) {
+          run->step();
+          active = true;
+        }
+    }
+  };
+  threads = std::max(1, std::min(threads, count));
+  if (threads == 1) {
+    work(0);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int j = 0; j < threads; ++j) pool.emplace_back(work, j);
+  for (auto& th : pool) th.join();
+}
+
+// The controller alone over a recorded sequence (tests; the benchmark's cost per step):
+// tau_applied[k-1] is fed back at instant k.  Returns the wall time per step, s.
+double tdetsm_controller_steps(int n, int K, const double* m_bar, const double* k_p,
+                               const double* k_d, const double* beta, const double* gamma,
+                               double L, double lpf_cutoff, const double* y, const double* q_d,
+                               const double* qd_d, const double* qdd_d,
+                               const double* tau_applied, double* tau, double* terms) {
+  TDEController c;
+  c.g.n = n;
+  for (int i = 0; i < n; ++i) {
+    c.g.m_bar[i] = m_bar[i];
+    c.g.k_p[i] = k_p[i];
+    c.g.k_d[i] = k_d[i];
+    c.g.beta[i] = beta[i];
+    c.g.gamma[i] = gamma[i];
+  }
+  c.g.L = L;
+  c.g.lpf_cutoff = lpf_cutoff;
+  auto c0 = std::chrono::steady_clock::now();
+  c.reset(y);
+  for (int k = 0; k < K; ++k) {
+    c.step(y + k * n, q_d + k * n, qd_d + k * n, qdd_d + k * n,
+           k ? tau_applied + (k - 1) * n : nullptr, tau + k * n);
+    if (terms)
+      for (int i = 0; i < n; ++i) {
+        terms[(k * 4 + 0) * n + i] = c.n_hat[i];
+        terms[(k * 4 + 1) * n + i] = c.injection[i];
+        terms[(k * 4 + 2) * n + i] = c.correction[i];
+        terms[(k * 4 + 3) * n + i] = c.s[i];
+      }
+  }
+  auto c1 = std::chrono::steady_clock::now();
+  return std::chrono::duration<double>(c1 - c0).count() / std::max(K, 1);
+}
+
+}  // extern "C"

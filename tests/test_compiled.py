@@ -1,0 +1,95 @@
+"""The compiled core (tdetsm_cli/core, compiled.py) is the Python implementation, compiled.
+
+The two differ only by round-off (NumPy's vectorized pow against libm's, LU against Cholesky
+for the stuck joints, another compiler's ABA): on runs of a few seconds they agree to far
+below the errors the paper reports, with the same stick/slip phases.  (Over whole runs of a
+quantized TSM loop, round-off grows into a different but equally valid trajectory: the
+RMS figures agree to about 1 %, which the convergence test bounds.)
+"""
+
+import re
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tdetsm_cli import compiled, load_scenario, simulate
+from tdetsm_cli.controllers import CONTROLLERS, TDEController, gains_for
+
+CORE = Path(compiled.__file__).parent / "core"
+
+pytestmark = pytest.mark.skipif(compiled.library() is None,
+                                reason=f"compiled core not available: {compiled.reason()}")
+
+
+def test_controller_and_friction_headers_include_no_dynamics():
+    """The model-free boundary in C++: the controller (and the friction law it never sees)
+    include only the standard library and each other."""
+    for name in ("controller.hpp", "friction.hpp"):
+        includes = re.findall(r'#include\s*[<"]([^>"]+)[>"]', (CORE / name).read_text())
+        assert set(includes) <= {"cmath", "vector", "controller.hpp"}, (name, includes)
+
+
+@pytest.mark.parametrize("controller", sorted(CONTROLLERS))
+def test_compiled_controller_is_the_python_controller(controller):
+    """Fed the measurements and applied torques of a run, the compiled controller gives the
+    torques and terms of controllers.py; only pow's last bit may differ (1e-14 of the scale)."""
+    sc = load_scenario("sim-two", {"run.duration": 2.0})
+    r = simulate(sc, controller)
+    g = gains_for(controller, sc.gains)
+    tau, terms, _ = compiled.controller_steps(g, r.y, r.q_des, r.qd_des, r.qdd_des, r.tau)
+    assert np.array_equal(tau, r.tau_cmd)  # the closed loop ran exactly this controller
+    ctrl = TDEController(g)
+    ctrl.reset(r.y[0])
+    prev = None
+    for k in range(len(r.t)):
+        py = ctrl.step(r.y[k], r.q_des[k], r.qd_des[k], r.qdd_des[k], prev)
+        prev = r.tau[k]
+        assert np.abs(py - tau[k]).max() <= 1e-14 * np.abs(tau).max(), k
+        for j, name in enumerate(("n_hat", "injection", "correction", "s")):
+            scale = np.abs(terms[:, j]).max() + 1e-300
+            assert np.abs(getattr(ctrl, name) - terms[k, j]).max() <= 1e-14 * scale, (k, name)
+
+
+CASES = [
+    ("sim-two", {"run.duration": 2.0}, "tsm"),       # Coulomb friction, noise, sticking
+    ("sim-two", {"run.duration": 2.0}, "tsm-lpf"),
+    ("sim-one", {"run.duration": 4.0}, "tsm"),       # spring and sine, stiction
+    ("scara-circle", {"run.duration": 0.5}, "hsia"),  # Stribeck friction, quantized encoders
+    ("puma", {"run.duration": 2.0, "robot.payload": 2.0}, "hsia"),  # armature, payload
+    ("puma", {"run.duration": 2.0, "actuator.torque_limit": [12.0, 40.0, 38.28]}, "jin"),
+]
+
+
+@pytest.mark.parametrize("name,over,controller", CASES)
+def test_compiled_run_is_the_python_run(name, over, controller):
+    """Same scenario, both engines: positions within 1e-12 rad (seen: 2e-14), the same joints
+    stuck at the same instants, the same saturated periods."""
+    sc = load_scenario(name, over)
+    c = simulate(sc, controller)
+    p = simulate(sc, controller, engine="python")
+    assert np.abs(c.q - p.q).max() <= 1e-12
+    assert np.array_equal(c.qd == 0.0, p.qd == 0.0)
+    assert np.array_equal(c.saturated, p.saturated)
+    assert (c.qd == 0.0).any()  # the cases do exercise the stuck phases
+
+
+def test_divergence_is_reported_the_same_way():
+    sc = load_scenario("sim-two", {"run.duration": 1.5, "startup.hold": 0.2,
+                                   "actuator.torque_limit": [20.0, 9.0]})
+    outcomes = []
+    for engine in ("auto", "python"):
+        with pytest.raises(Exception) as info:
+            simulate(sc, "hsia", engine=engine)
+        outcomes.append(info.value)
+    assert type(outcomes[0]) is type(outcomes[1])
+    assert str(outcomes[0]) == str(outcomes[1]) and outcomes[0].t == outcomes[1].t
+
+
+def test_a_joint_type_the_core_does_not_take_is_named():
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")
+    robot = SimpleNamespace(model=model, urdf="wheel.urdf")
+    assert "nq != nv" in compiled.supports(robot)
