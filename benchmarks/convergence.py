@@ -4,8 +4,15 @@ ten times finer, for every controller of its comparison.
     python benchmarks/convergence.py                      # print the table
     python benchmarks/convergence.py --write tests/data/convergence.json
 
-tests/test_convergence.py checks, from the stored file, that each scenario's default run stays
-within 1 % of its 10x finer reference.  Rerun with --write after changing a scenario's plant.
+Each figure is the mean over an ensemble of ENSEMBLE realizations (``studies.realizations``):
+seeds 1..32 of the sensor noise, and where a scenario has no noise a 1e-9 rad dither that makes
+the realizations differ.  With quantized encoders the proposed control's RMS is a random
+variable of round-off: a 1e-16 change in the state moves a quantization flip and the run takes
+another, equally valid path; single runs scatter by up to about 1.5 % (``scatter``, the
+relative standard deviation of the single runs), at any step.  The ensemble mean is what
+converges.  tests/test_convergence.py recomputes the default-step means and checks them
+against the stored 10x-finer means, within 1 %.  Rerun with --write after changing a
+scenario's plant.
 """
 
 from __future__ import annotations
@@ -15,8 +22,10 @@ import json
 import sys
 import time
 
-from tdetsm_cli import load_scenario, simulate
-from tdetsm_cli.scenarios import UNITS
+import numpy as np
+
+from tdetsm_cli import load_scenario
+from tdetsm_cli.studies import ENSEMBLE, ensemble_rms
 
 SCENARIOS = ["sim-one", "sim-two", "scara-circle", "scara-chaotic", "puma"]
 
@@ -27,25 +36,27 @@ def main(argv=None) -> int:
     ap.add_argument("scenarios", nargs="*", default=SCENARIOS)
     args = ap.parse_args(argv)
     out = {"command": "python benchmarks/convergence.py --write tests/data/convergence.json",
-           "scenarios": {}}
+           "ensemble": ENSEMBLE, "scenarios": {}}
     for name in args.scenarios:
         sc = load_scenario(name)
-        fine = load_scenario(name, {"plant.step": sc.plant_step / 10.0})
+        fine = {"plant.step": sc.plant_step / 10.0}
         rows = {}
         for c in sc.controllers:
             t0 = time.perf_counter()
-            a = simulate(sc, c).rms() * UNITS[sc.unit]
+            a = ensemble_rms(name, c)
             t1 = time.perf_counter()
-            b = simulate(fine, c).rms() * UNITS[sc.unit]
+            b = ensemble_rms(name, c, fine)
             t2 = time.perf_counter()
-            rel = max(abs(x / y - 1.0) for x, y in zip(a, b))
-            rows[c] = {"rms": a.tolist(), "reference_rms": b.tolist(), "max_rel_diff": rel,
-                       "wall": t1 - t0, "reference_wall": t2 - t1}
-            print(f"{name:14s} {c:5s} step {sc.plant_step:g} s: {a.round(5).tolist()}  "
-                  f"step {fine.plant_step:g} s: {b.round(5).tolist()}  max rel diff {rel:.2e}",
-                  flush=True)
+            mean, ref = a.mean(axis=0), b.mean(axis=0)
+            rel = float(np.max(np.abs(mean / ref - 1.0)))
+            scatter = (a.std(axis=0, ddof=1) / mean).tolist()
+            rows[c] = {"mean": mean.tolist(), "reference_mean": ref.tolist(), "max_rel_diff": rel,
+                       "scatter": scatter, "wall": t1 - t0, "reference_wall": t2 - t1}
+            print(f"{name:14s} {c:5s} step {sc.plant_step:g} s: {mean.round(5).tolist()}  "
+                  f"step {sc.plant_step / 10:g} s: {ref.round(5).tolist()}  "
+                  f"max rel diff {rel:.2e}  single-run scatter {max(scatter):.2e}", flush=True)
         out["scenarios"][name] = {"integrator": sc.integrator, "step": sc.plant_step,
-                                  "reference_step": fine.plant_step, "unit": sc.unit,
+                                  "reference_step": sc.plant_step / 10.0, "unit": sc.unit,
                                   "controllers": rows}
     if args.write:
         with open(args.write, "w") as fh:

@@ -10,10 +10,12 @@ from .errors import RobotError, ScenarioError, SimulationDiverged, TdetsmError, 
 from .robots import Robot, known_robots, load_robot
 from .scenarios import Scenario, list_scenarios, load_scenario
 from .simulation import SimulationResult, run_controllers, simulate
+from .batch import simulate_batch
 
 __all__ = [
     "CONTROLLERS", "Gains", "TDEController", "RobotError", "ScenarioError", "SimulationDiverged",
     "TdetsmError", "UserInputError", "Robot", "known_robots", "load_robot", "Scenario",
     "list_scenarios", "load_scenario", "SimulationResult", "run_controllers", "simulate",
+    "simulate_batch",
 ]
 __version__ = "0.1.0"

@@ -99,7 +99,7 @@ def _build() -> Path:
     cxx = os.environ.get("CXX", "g++")
     if shutil.which(cxx) is None:
         raise RuntimeError(f"no C++ compiler ({cxx}) on PATH")
-    version = subprocess.run([cxx, "--version"], capture_output=True, text=True).stdout
+    version = subprocess.run([cxx, "--version"], capture_output=True, text=True, check=False).stdout
     digest = hashlib.sha256()
     for name in SOURCES:
         digest.update((here / name).read_bytes())
@@ -119,7 +119,7 @@ def _build() -> Path:
         os.close(fd)
         cmd = [cxx, *FLAGS, f"-I{include / 'eigen3'}", f"-I{include}", str(here / "plant.cpp"),
                "-o", tmp]
-        done = subprocess.run(cmd, capture_output=True, text=True)
+        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if done.returncode != 0:
             os.unlink(tmp)
             first = next((ln for ln in done.stderr.splitlines() if "error" in ln), done.stderr[-300:])
@@ -215,19 +215,8 @@ class Prepared:
                                        model.inertias[i].inertia.ravel()])
                        for i in range(1, model.njoints)])
         fr = sc.friction
-        kinds, a_terms, b_terms, f_terms, phi_terms = [], [], [], [], []
-        for term in sc.disturbance.terms:
-            name = type(term).__name__
-            zero = np.zeros(n)
-            if name == "Spring":
-                kinds.append(0); a_terms.append(term.stiffness); b_terms.append(term.rest)
-                f_terms.append(0.0); phi_terms.append(0.0)
-            elif name == "Sine":
-                kinds.append(1); a_terms.append(term.amplitude); b_terms.append(zero)
-                f_terms.append(term.frequency); phi_terms.append(term.phase)
-            else:
-                kinds.append(2); a_terms.append(term.value); b_terms.append(zero)
-                f_terms.append(0.0); phi_terms.append(0.0)
+        terms = [_term(term, n) for term in sc.disturbance.terms]
+        kinds, a_terms, b_terms, f_terms, phi_terms = (list(x) for x in zip(*terms)) if terms else ([],) * 5
         T = len(kinds)
         q_des, qd_des, qdd_des = reference
         self.out = {k: np.zeros((K, n)) for k in ("q", "qd", "y", "tau_cmd", "tau", "n_hat",
@@ -268,6 +257,19 @@ class Prepared:
         for name, a in self.out.items():
             setattr(spec, name, _ptr(a))
         spec.saturated = _ptr(self.saturated, ctypes.POINTER(ctypes.c_ubyte))
+
+
+def _term(term, n: int) -> tuple:
+    """(kind, a, b, f, phi) of one disturbance term, as plant.cpp reads them."""
+    name = type(term).__name__
+    zero = np.zeros(n)
+    if name == "Spring":
+        return 0, term.stiffness, term.rest, 0.0, 0.0
+    if name == "Sine":
+        return 1, term.amplitude, zero, term.frequency, term.phase
+    if name == "Constant":
+        return 2, term.value, zero, 0.0, 0.0
+    raise TypeError(f"the compiled core has no disturbance term {name}")
 
 
 def run(prepared: list[Prepared], threads: int = 1) -> None:

@@ -17,6 +17,9 @@ vanishing step (which handles coupled joints exactly: stick, or break away / rev
 the joint is pushed); then integration continues to the end of the period.  Should events pile
 up in one period (more than MAX_EVENTS, e.g. a chattering contact), the rest of that period is
 stepped with the first-order Moreau scheme of ``plant.py``, which is robust at any step.
+
+``core/plant.cpp`` is this class compiled, function for function (the default engine); this
+module is the reference it is tested against and the fallback where it cannot be built.
 """
 
 from __future__ import annotations

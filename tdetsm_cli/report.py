@@ -96,8 +96,10 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
     else:
         built = f"Python implementation (compiled core not available: {head['reason']})"
     table = Table(title="tdetsm bench: simulated seconds per wall second, and where the time goes",
-                  caption=f"{built}.  Single runs: median of 3; shares from an instrumented run; "
-                          "shares: dyn = RK4 steps and dynamics, events = locating friction events and deciding modes, ctrl = controller, sensor, log = logging and bookkeeping; ctrl us = the controller's own cost per control step.",
+                  caption=f"{built}.  Single runs: median of 3.  Shares of an instrumented "
+                          "run: dyn = RK4 steps (ABA, CRBA, NLE), events = locating friction "
+                          "events and deciding modes, ctrl = controller, log = logging and "
+                          "bookkeeping.  ctrl us = the controller's cost per control step.",
                   caption_justify="left")
     parts = ("dynamics", "friction", "controller", "sensor", "bookkeeping")
     heads = ("dyn", "events", "ctrl", "sensor", "log")

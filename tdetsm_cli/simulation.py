@@ -8,6 +8,11 @@
 
 Errors are the true tracking errors q_d(t_k) - q(t_k) at the control instants (the plant's
 position, not the measurement).
+
+The loop runs in the compiled core (``core/plant.cpp`` via ``compiled.py``) where it can be
+built; ``_simulate_python`` below is the same loop in Python, the reference the core mirrors
+and the fallback where it cannot (tests/test_compiled.py compares the two).  The sensor noise
+of a run is drawn up front (``Encoder.draw_noise``), so both see the same numbers.
 """
 
 from __future__ import annotations

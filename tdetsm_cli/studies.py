@@ -86,6 +86,34 @@ def run_tasks(tasks: list[tuple], workers: int | None = None) -> list:
         return list(pool.map(_run_task, tasks))
 
 
+ENSEMBLE = 32  # realizations of a convergence ensemble
+DITHER = 1e-9  # rad: uniform sensor dither of the realizations of a noise-free scenario
+
+
+def realizations(scenario: str, controller: str, overrides: dict | None = None,
+                 count: int = ENSEMBLE) -> list[tuple]:
+    """Tasks of ``count`` realizations of one run: seeds 1..count of the sensor noise, with a
+    uniform dither of DITHER rad where the scenario has none (far below any encoder count,
+    it only moves which samples sit at a count's edge)."""
+    sc = load_scenario(scenario, overrides)
+    over = dict(overrides or {})
+    if sc.encoder.noise == "none":
+        over.update({"sensor.noise": "uniform", "sensor.noise_amplitude": DITHER})
+    path = str(sc.path.resolve())
+    return [(path, dict(over, **{"run.seed": j}), controller) for j in range(1, count + 1)]
+
+
+def ensemble_rms(scenario: str, controller: str, overrides: dict | None = None,
+                 count: int = ENSEMBLE, workers: int | None = None) -> np.ndarray:
+    """(count, columns) RMS figures, in the scenario's report unit, of the realizations."""
+    sc = load_scenario(scenario, overrides)
+    outcomes = run_tasks(realizations(scenario, controller, overrides, count), workers)
+    for o in outcomes:
+        if isinstance(o, SimulationDiverged):
+            raise o
+    return np.array([o.rms() * UNITS[sc.unit] for o in outcomes])
+
+
 def _compare_tasks(scenario, overrides, origin, controllers, payload):
     """The validated scenario and the runs of its comparison (the payload row last)."""
     sc = load_scenario(scenario, overrides, origin)

@@ -7,6 +7,7 @@ quantized TSM loop, round-off grows into a different but equally valid trajector
 RMS figures agree to about 1 %, which the convergence test bounds.)
 """
 
+import os
 import re
 from pathlib import Path
 from types import SimpleNamespace
@@ -20,8 +21,15 @@ from tdetsm_cli.controllers import CONTROLLERS, TDEController, gains_for
 
 CORE = Path(compiled.__file__).parent / "core"
 
-pytestmark = pytest.mark.skipif(compiled.library() is None,
-                                reason=f"compiled core not available: {compiled.reason()}")
+FORCED_PYTHON = os.environ.get("TDETSM_ENGINE", "").lower() == "python"
+pytestmark = pytest.mark.skipif(FORCED_PYTHON, reason="TDETSM_ENGINE=python")
+
+
+def test_the_core_builds_here():
+    """Where a C++ compiler is (CI, this project's machines), the core must build: a failure
+    to compile is a failure, not a silent fall back to the slow path.  (On a machine without
+    one, run the suite with TDETSM_ENGINE=python.)"""
+    assert compiled.library() is not None, compiled.reason()
 
 
 def test_controller_and_friction_headers_include_no_dynamics():
