@@ -18,7 +18,7 @@ import time
 
 from . import compiled
 from .scenarios import Scenario
-from .simulation import Prepared, _simulate_python
+from .simulation import Prepared, run_python
 
 
 def simulate_batch(cases: list[tuple[Scenario, str, int | None]], threads: int = 1) -> list:
@@ -30,7 +30,7 @@ def simulate_batch(cases: list[tuple[Scenario, str, int | None]], threads: int =
     fast = [p.core for p in prepared if p.compiled]
     if fast:
         compiled.run(fast, threads)
-    out = [p.finish() if p.compiled else _simulate_python(p, False) for p in prepared]
+    out = [p.finish() if p.compiled else run_python(p, False) for p in prepared]
     wall = (time.perf_counter() - start) / max(len(out), 1)
     for r in out:
         if hasattr(r, "wall_time"):

@@ -187,7 +187,7 @@ def _ptr(a: np.ndarray, kind=_d):
     return a.ctypes.data_as(kind)
 
 
-class Prepared:
+class CoreRun:
     """One run's ``RunSpec`` and the arrays it points into (kept alive here)."""
 
     def __init__(self, sc, gains, t: np.ndarray, reference, noise: np.ndarray | None,
@@ -272,11 +272,11 @@ def _term(term, n: int) -> tuple:
     raise TypeError(f"the compiled core has no disturbance term {name}")
 
 
-def run(prepared: list[Prepared], threads: int = 1) -> None:
+def run(runs: list[CoreRun], threads: int = 1) -> None:
     """Run the prepared runs in lockstep on ``threads`` threads (the GIL is released)."""
     lib = library()
-    specs = (ctypes.POINTER(RunSpec) * len(prepared))(*[ctypes.pointer(p.spec) for p in prepared])
-    lib.tdetsm_run_batch(specs, len(prepared), int(threads))
+    specs = (ctypes.POINTER(RunSpec) * len(runs))(*[ctypes.pointer(r.spec) for r in runs])
+    lib.tdetsm_run_batch(specs, len(runs), int(threads))
 
 
 def controller_steps(gains, y, q_d, qd_d, qdd_d, tau_applied):

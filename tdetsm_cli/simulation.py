@@ -10,7 +10,7 @@ Errors are the true tracking errors q_d(t_k) - q(t_k) at the control instants (t
 position, not the measurement).
 
 The loop runs in the compiled core (``core/plant.cpp`` via ``compiled.py``) where it can be
-built; ``_simulate_python`` below is the same loop in Python, the reference the core mirrors
+built; ``run_python`` below is the same loop in Python, the reference the core mirrors
 and the fallback where it cannot (tests/test_compiled.py compares the two).  The sensor noise
 of a run is drawn up front (``Encoder.draw_noise``), so both see the same numbers.
 """
@@ -160,7 +160,7 @@ def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = 
         compiled.run([outcome.core])
         result = outcome.finish(profile)
     else:
-        result = _simulate_python(outcome, profile)
+        result = run_python(outcome, profile)
     if isinstance(result, SimulationDiverged):
         raise result
     return result
@@ -187,7 +187,7 @@ class Prepared:
             raise UserInputError(f"unknown engine {engine!r}: auto or python")
         self.compiled = (engine == "auto" and sc.integrator == "rk4-events"
                          and compiled.engine_for(sc.robot))
-        self.core = (compiled.Prepared(sc, self.gains, self.t, self.reference, self.noise, profile)
+        self.core = (compiled.CoreRun(sc, self.gains, self.t, self.reference, self.noise, profile)
                      if self.compiled else None)
 
     def finish(self, profile: bool = False) -> SimulationResult | SimulationDiverged:
@@ -226,7 +226,7 @@ def diverged(sc: Scenario, kind: str, tk: float, j: int, value: float) -> Simula
     raise RuntimeError(f"the compiled core could not build the model of {sc.robot.urdf}")
 
 
-def _simulate_python(run: Prepared, profile: bool) -> SimulationResult | SimulationDiverged:
+def run_python(run: Prepared, profile: bool) -> SimulationResult | SimulationDiverged:
     """The loop of the module docstring in Python (the reference the compiled core mirrors)."""
     sc = run.sc
     robot = sc.robot
