@@ -7,19 +7,23 @@ else.
 
 from __future__ import annotations
 
+import csv
 import json
 import sys
+from pathlib import Path
 
 import click
 from rich.console import Console
 
 from . import bench as benchmark
-from . import metrics, report, studies
+from . import executors, metrics, report, saved, studies, summary
+from .batchfile import Run, load_batch
 from .controllers import CONTROLLERS
 from .errors import SimulationDiverged, UserInputError
 from .robots import describe, known_robots, load_robot
 from .scenarios import list_scenarios, load_scenario
 from .simulation import simulate
+from .store import Results
 
 
 class Numbers(click.ParamType):
@@ -110,23 +114,134 @@ def robots(as_json):
 @click.argument("scenario")
 @click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm",
               show_default=True, help="Member of the controller family to run.")
+@click.option("--out", type=click.Path(file_okay=False), help="Save the run in this folder: "
+              "run.npz (time series), summary.csv, run.json (to rerun it exactly).")
 @scenario_options
-def run(scenario, controller, as_json, **opts):
+def run(scenario, controller, out, as_json, **opts):
     """Run one scenario with one controller and print its tracking errors.
 
     SCENARIO is a name from `tdetsm list` or a path to a TOML file.
 
-    Example: tdetsm run sim-two --controller jin --beta 20
+    Example: tdetsm run sim-two --controller jin --beta 20 --out runs/jin20
     """
     values, origin = _overrides(**opts)
     sc = load_scenario(scenario, values, origin)
     res = simulate(sc, controller)
     rep = metrics.report(sc, {controller: res})
+    if out:
+        path = str(sc.path.resolve())
+        saved.save_run(out, sc, res, Run(run_id="single", scenario=scenario, path=path,
+                                         controller=controller, seed=sc.seed, params={},
+                                         overrides=dict(values, **{"run.seed": sc.seed})))
+        rep["saved"] = out
     if as_json:
         click.echo(json.dumps(rep))
         return
     info = {"simulated": sc.hold + sc.duration, "wall": res.wall_time}
     report.print_run(rep, info, Console())
+    if out:
+        click.echo(f"saved: {out}/run.npz, summary.csv, run.json")
+
+
+@cli.command("batch")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--out", type=click.Path(file_okay=False),
+              help="Results folder (default: FILE's name with -results, beside it).")
+@click.option("--dry-run", is_flag=True, help="Print the expanded run list and its size; run nothing.")
+@click.option("--fresh", is_flag=True, help="Start over: the old results.csv is kept as results.csv.bak.")
+@click.option("--resume", is_flag=True, help="Skip the runs already in results.csv (the default).")
+@click.option("--executor", default="local", show_default=True,
+              help="local, dask-local (a LocalCluster of --workers processes) or dask://HOST:PORT.")
+@WORKERS
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
+    """Run a batch file: scenarios x controllers x parameter grid x seeds.
+
+    Each finished run is appended at once to OUT/results.csv; run the same file again to go on
+    where it stopped.  See README.md (Batch runs) for the file's keys.
+
+    Example: tdetsm batch study.toml --out study --workers 2
+    """
+    if fresh and resume:
+        raise UserInputError("--fresh and --resume: give one of them")
+    executor = executors.parse_executor(executor)
+    b = load_batch(file)
+    if dry_run:
+        rows = [{"run_id": r.run_id, "scenario": r.scenario, "controller": r.controller,
+                 "seed": r.seed, "params": r.params} for r in b.runs]
+        if as_json:
+            click.echo(json.dumps({"file": file, "count": len(rows), "runs": rows}))
+            return
+        report.print_run_list(b, Console())
+        return
+    folder = Path(out) if out else Path(file).with_name(Path(file).stem + "-results")
+    results = Results(folder, b, fresh=fresh)
+    pending = [r for r in b.runs if r.run_id not in results.done]
+    console = Console(stderr=True)
+    quiet = as_json or not console.is_terminal
+    failed = 0
+    by_id = {r.run_id: r for r in pending}
+    with report.batch_progress(console, len(b.runs), len(b.runs) - len(pending), quiet) as advance:
+        for chunk in executors.execute(pending, executor, workers, keep_results=b.save_series):
+            for rec, result in chunk:
+                results.append(rec)
+                failed += rec["status"] != "finished"
+                if result is not None:  # save_series: the run's folder under runs/
+                    run = by_id[rec["run_id"]]
+                    sc = load_scenario(run.path, run.overrides)
+                    saved.save_run(folder / "runs" / run.run_id, sc, result, run)
+            advance(len(chunk))
+    rep = summary.summarize(folder)
+    rep.update(ran=len(pending), skipped=len(b.runs) - len(pending), failed_now=failed)
+    if as_json:
+        click.echo(json.dumps(rep))
+        return
+    report.print_summary(rep, Console())
+    click.echo(f"{len(pending)} runs done now, {len(b.runs) - len(pending)} already in "
+               f"{folder / 'results.csv'}; {failed} failed")
+
+
+@cli.command()
+@click.argument("folder", type=click.Path())
+@click.option("--by", multiple=True, help="Group by this parameter (repeat; default: every "
+              "batch parameter, so that the spread is over the seeds).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@click.option("--csv", "as_csv", is_flag=True, help="Print the table as CSV.")
+def summarize(folder, by, as_json, as_csv):
+    """The results table of a batch folder: mean and spread over seeds.
+
+    Example: tdetsm summarize study --by gamma
+    """
+    rep = summary.summarize(folder, list(by) if by else None)
+    if as_json:
+        click.echo(json.dumps(rep))
+        return
+    if as_csv:
+        head, body = summary.to_csv_rows(rep)
+        writer = csv.writer(sys.stdout, lineterminator="\n")
+        writer.writerow(head)
+        writer.writerows(body)
+        return
+    report.print_summary(rep, Console())
+
+
+@cli.command()
+@click.argument("folder", type=click.Path(file_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+def rerun(folder, as_json):
+    """Run a saved run again from its run.json and compare every array, bit for bit.
+
+    Example: tdetsm rerun runs/jin20
+    """
+    rep = saved.rerun(folder)
+    if as_json:
+        click.echo(json.dumps(rep))
+    else:
+        worst = max(rep["max_difference"].items(), key=lambda kv: kv[1])
+        click.echo(f"{folder}: " + ("identical, bit for bit" if rep["identical"]
+                   else f"differs: largest difference {worst[1]:.3g} in {worst[0]}"))
+    if not rep["identical"]:
+        sys.exit(1)
 
 
 @cli.command()

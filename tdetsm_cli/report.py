@@ -183,3 +183,88 @@ def print_reproduction(rep: dict, console: Console) -> None:
     for s in rep["sweeps"]:
         console.rule(s["title"])
         print_sweep(s, console)
+
+
+def print_run_list(batch, console: Console) -> None:
+    """``batch --dry-run``: the expanded runs and how many."""
+    table = Table(title=f"{batch.file}: {len(batch.runs)} runs", caption_justify="left")
+    for name in ["#", "run_id", "scenario", "controller", "seed"] + batch.params:
+        table.add_column(name, justify="right" if name in ("#", "seed") else "left")
+    for i, r in enumerate(batch.runs, 1):
+        table.add_row(str(i), r.run_id, r.scenario, r.controller, str(r.seed),
+                      *(_param(r.params.get(p)) for p in batch.params))
+    console.print(table)
+    scen = len({r.scenario for r in batch.runs})
+    ctrl = len({r.controller for r in batch.runs})
+    seeds = len({r.seed for r in batch.runs})
+    points = len(batch.runs) // max(1, scen * ctrl * seeds)
+    console.print(f"{len(batch.runs)} runs = {scen} scenario(s) x {ctrl} controller(s) x "
+                  f"{points} parameter point(s) x {seeds} seed(s)")
+
+
+def _param(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_param(x) for x in v) + "]"
+    return str(v)
+
+
+class batch_progress:
+    """A progress bar of runs done (rate, time left) on the console; silent when ``quiet``.
+
+    ``with batch_progress(console, total, done, quiet) as advance: advance(k)``."""
+
+    def __init__(self, console: Console, total: int, done: int, quiet: bool):
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                   TimeElapsedColumn, TimeRemainingColumn)
+        self.progress = None if quiet else Progress(
+            TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("left"),
+            TimeRemainingColumn(), console=console)
+        self.total, self.done = total, done
+
+    def __enter__(self):
+        import time
+        self.start = time.perf_counter()
+        self.count = 0
+        if self.progress is None:
+            return lambda k: None
+        self.progress.__enter__()
+        self.task = self.progress.add_task("runs", total=self.total, completed=self.done, rate="")
+
+        def advance(k: int) -> None:
+            self.count += k
+            rate = self.count / max(time.perf_counter() - self.start, 1e-9)
+            self.progress.update(self.task, advance=k, rate=f"{rate:.1f} runs/s")
+        return advance
+
+    def __exit__(self, *exc):
+        if self.progress is not None:
+            self.progress.__exit__(*exc)
+        return False
+
+
+def print_summary(rep: dict, console: Console) -> None:
+    """``summarize``: one row per group, mean +- standard deviation over its runs."""
+    cols = list(dict.fromkeys(c for g in rep["groups"] for c in g["rms"]))
+    units = {g["unit"] for g in rep["groups"] if g["unit"]}
+    unit = units.pop() if len(units) == 1 else "report units"
+    table = Table(title=f"{rep['folder']}: RMS error ({unit}), mean +- sd over the runs of each group",
+                  caption=f"{rep['runs']} rows; grouped by {', '.join(rep['group_by'])}",
+                  caption_justify="left")
+    keys = list(rep["group_by"])
+    if len({g["scenario"] for g in rep["groups"]}) == 1:
+        keys.remove("scenario")  # one scenario: it is in the title's folder
+    for k in keys + ["runs", "failed"] + cols:
+        table.add_column(k, justify="left" if k in ("scenario", "controller") else "right")
+    for g in rep["groups"]:
+        cells = [_param(g[k]) for k in keys] + [str(g["runs"]), str(g["failed"])]
+        for c in cols:
+            st = g["rms"].get(c)
+            cells.append("" if not st else f"{st['mean']:.4g}" if st["std"] == 0.0
+                         else f"{st['mean']:.4g} ±{st['std']:.1g}")
+        table.add_row(*cells)
+    console.print(table)

@@ -302,6 +302,12 @@ def load_scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = N
     return _build(path, raw, origin)
 
 
+def scenario_from_raw(path: str | Path, raw: dict) -> Scenario:
+    """A scenario from its merged, overridden tables (``Scenario.raw``, as a saved run keeps
+    them); ``path`` is the file it came from (relative URDF paths resolve from there)."""
+    return _build(Path(path), _merge(raw, {}), {})
+
+
 def _label(path: Path) -> Path:
     """How errors name a file: shipped scenarios as scenarios/NAME.toml."""
     shipped = data_dir("scenarios")

@@ -1,0 +1,284 @@
+"""Batch files: a TOML list of runs, scenarios x controllers x parameter grid x seeds.
+
+    [batch]
+    scenario = "puma"                     # or scenarios = ["puma", "sim-two"]
+    controllers = ["hsia", "jin", "tsm"]  # default: each scenario's own comparison
+    seeds = [1, 2, 3]                     # or a count: seeds = 10 means 1..10
+    save_series = false                   # also save every run's time series (runs/ID.npz)
+
+    [batch.set]                           # the same overrides for every run
+    duration = 10.0
+
+    [batch.grid]                          # every combination, in the order written
+    gamma = [0.2, 0.4, 0.6]
+    beta = [10.0, 40.0]
+
+    [batch.random]                        # drawn per seed (Monte-Carlo over the plant)
+    payload = { uniform = [0.0, 3.0] }            # kg, uniform on [lo, hi]
+    "friction.coulomb" = { scale = [0.8, 1.2] }   # the scenario's value x U(0.8, 1.2), per joint
+    # also { normal = [mean, sd] } and { choice = [a, b, ...] }
+
+Keys of ``set``, ``grid`` and ``random`` are a scenario's dotted keys (``control.gamma``,
+``friction.static``, ...) or the short names of ALIASES.  A grid over a parameter that a
+controller does not use (gamma for Hsia's law) still makes its own rows: the file above is
+3 x 3 x 3 x 2 = 54 runs, and Hsia's rows repeat one number per seed.
+
+A seed is one realization of everything random: the sensor noise (``run.seed``) and the
+``random`` draws.  The draws depend on the seed and the key only, so a seed's plant is the
+same for every controller and grid point (common random numbers: differences between rows
+of one seed are the controllers', not the draws').
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import tomllib
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controllers import CONTROLLERS
+from .errors import ScenarioError, UserInputError
+from .scenarios import load_scenario, resolve_scenario
+
+ALIASES = {
+    "gamma": "control.gamma", "beta": "control.beta", "m_bar": "control.m_bar",
+    "k_p": "control.k_p", "k_d": "control.k_d", "lpf_cutoff": "control.lpf_cutoff",
+    "period": "control.period", "payload": "robot.payload", "duration": "run.duration",
+    "plant_step": "plant.step", "hold": "startup.hold",
+}
+BATCH_KEYS = {"scenario", "scenarios", "controllers", "seeds", "save_series", "set", "grid", "random"}
+DISTRIBUTIONS = ("uniform", "normal", "scale", "choice")
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a batch: what to simulate, and its identity in the results file."""
+
+    run_id: str
+    scenario: str  # as written in the batch file
+    path: str  # the scenario file
+    controller: str
+    seed: int
+    params: dict  # batch parameter name -> value (set, grid and random draws)
+    overrides: dict  # dotted scenario key -> value, run.seed included
+
+
+@dataclass(frozen=True)
+class Batch:
+    file: Path
+    runs: list[Run]
+    params: list[str]  # parameter columns, in the file's order
+    save_series: bool
+    digest: str  # of the expanded run list: a results folder belongs to one batch
+
+
+def _fail(file, key: str, msg: str) -> UserInputError:
+    return UserInputError(f"{file}: {key}: {msg}")
+
+
+def _dotted(file, where: str, key: str) -> str:
+    dotted = ALIASES.get(key, key)
+    if "." not in dotted:
+        raise _fail(file, f"{where}.{key}", "not a scenario key: use a dotted key like "
+                    f"control.gamma, or one of {', '.join(sorted(ALIASES))}")
+    return dotted
+
+
+def _is_value(v: Any) -> bool:
+    if isinstance(v, bool):
+        return False
+    if isinstance(v, (int, float, str)):
+        return True
+    return isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+
+
+def _draw(file, key: str, spec: Any, seed: int, base: Any):
+    """The value of a random parameter for a seed."""
+    rng = np.random.default_rng([seed, zlib.crc32(key.encode())])
+    kind, args = next(iter(spec.items()))
+    if kind == "choice":
+        return args[int(rng.integers(len(args)))]
+    lo, hi = float(args[0]), float(args[1])
+    if kind == "uniform":
+        return float(rng.uniform(lo, hi))
+    if kind == "normal":
+        return float(rng.normal(lo, hi))
+    # scale: the scenario's value times a factor drawn per element
+    arr = np.atleast_1d(np.asarray(base, dtype=float))
+    out = arr * rng.uniform(lo, hi, size=arr.shape)
+    return [float(x) for x in out] if isinstance(base, list) else float(out[0])
+
+
+def _check_random(file, key: str, spec: Any) -> None:
+    where = f"batch.random.{key}"
+    if not (isinstance(spec, dict) and len(spec) == 1 and next(iter(spec)) in DISTRIBUTIONS):
+        raise _fail(file, where, "must be one of { uniform = [lo, hi] }, { normal = [mean, sd] }, "
+                    "{ scale = [lo, hi] }, { choice = [a, b, ...] }")
+    kind, args = next(iter(spec.items()))
+    if kind == "choice":
+        if not (isinstance(args, list) and args and all(_is_value(a) for a in args)):
+            raise _fail(file, where, "choice needs a non-empty list of values")
+        return
+    ok = (isinstance(args, list) and len(args) == 2
+          and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args))
+    if not ok:
+        raise _fail(file, where, f"{kind} needs two numbers, got {args!r}")
+    if kind in ("uniform", "scale") and not args[0] <= args[1]:
+        raise _fail(file, where, f"{kind} = [lo, hi] needs lo <= hi, got {args!r}")
+    if kind == "normal" and not args[1] >= 0:
+        raise _fail(file, where, f"normal = [mean, sd] needs sd >= 0, got {args!r}")
+
+
+def _lookup(raw: dict, dotted: str):
+    table = raw
+    for k in dotted.split("."):
+        if not isinstance(table, dict) or k not in table:
+            return None
+        table = table[k]
+    return table
+
+
+def load_batch(path: str | Path) -> Batch:
+    """Read, validate and expand a batch file; every run's scenario is validated too."""
+    file = Path(path)
+    try:
+        with open(file, "rb") as fh:
+            doc = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise UserInputError(f"{file}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise UserInputError(f"{file}: cannot be read ({exc.strerror})") from None
+    extra = set(doc) - {"batch"}
+    if extra or not isinstance(doc.get("batch"), dict):
+        raise UserInputError(f"{file}: needs one [batch] table and nothing else"
+                             + (f" (found {', '.join(sorted(extra))})" if extra else ""))
+    b = doc["batch"]
+    unknown = set(b) - BATCH_KEYS
+    if unknown:
+        raise _fail(file, f"batch.{sorted(unknown)[0]}", f"unknown key; allowed: {', '.join(sorted(BATCH_KEYS))}")
+
+    # scenarios
+    if ("scenario" in b) == ("scenarios" in b):
+        raise _fail(file, "batch.scenario", "give exactly one of scenario = \"NAME\" or scenarios = [...]")
+    names = [b["scenario"]] if "scenario" in b else b["scenarios"]
+    if not (isinstance(names, list) and names and all(isinstance(s, str) for s in names)):
+        raise _fail(file, "batch.scenarios", "must be a non-empty list of scenario names or paths")
+    paths = {}
+    for s in names:
+        where = s if not s.endswith(".toml") else str(file.parent / s)
+        try:
+            paths[s] = str(resolve_scenario(where).resolve())
+        except ScenarioError as exc:
+            raise _fail(file, "batch.scenario", str(exc)) from None
+
+    # controllers and seeds
+    controllers = b.get("controllers")
+    if controllers is not None:
+        if not (isinstance(controllers, list) and controllers and all(isinstance(c, str) for c in controllers)):
+            raise _fail(file, "batch.controllers", f"must be a non-empty list of {', '.join(CONTROLLERS)}")
+        bad = [c for c in controllers if c not in CONTROLLERS]
+        if bad:
+            raise _fail(file, "batch.controllers", f"unknown controller {bad[0]!r}: one of {', '.join(CONTROLLERS)}")
+    seeds = b.get("seeds", [1])
+    if isinstance(seeds, int) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise _fail(file, "batch.seeds", f"a count must be >= 1, got {seeds}")
+        seeds = list(range(1, seeds + 1))
+    if not (isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)):
+        raise _fail(file, "batch.seeds", "must be a non-empty list of integers >= 0, or a count")
+    if len(set(seeds)) != len(seeds):
+        raise _fail(file, "batch.seeds", "lists a seed twice")
+    save_series = b.get("save_series", False)
+    if not isinstance(save_series, bool):
+        raise _fail(file, "batch.save_series", f"must be true or false, got {save_series!r}")
+
+    # parameters
+    fixed, grid, random = (b.get(k, {}) for k in ("set", "grid", "random"))
+    for name, table in (("set", fixed), ("grid", grid), ("random", random)):
+        if not isinstance(table, dict):
+            raise _fail(file, f"batch.{name}", "must be a table of key = value")
+    seen: dict[str, str] = {}
+    for name, table in (("set", fixed), ("grid", grid), ("random", random)):
+        for key in table:
+            dotted = _dotted(file, f"batch.{name}", key)
+            if dotted in seen:
+                raise _fail(file, f"batch.{name}.{key}", f"the same scenario key as batch.{seen[dotted]}")
+            seen[dotted] = f"{name}.{key}"
+            if dotted == "run.seed":
+                raise _fail(file, f"batch.{name}.{key}", "seeds are batch.seeds")
+    for key, value in fixed.items():
+        if not _is_value(value):
+            raise _fail(file, f"batch.set.{key}", f"must be a number, a string or a list of numbers, got {value!r}")
+    for key, values in grid.items():
+        if not (isinstance(values, list) and values):
+            raise _fail(file, f"batch.grid.{key}", f"must be a non-empty list of values, got {values!r}")
+        for v in values:
+            if not _is_value(v):
+                raise _fail(file, f"batch.grid.{key}", f"a value must be a number, a string or a "
+                            f"list of numbers, got {v!r}")
+    for key, spec in random.items():
+        _check_random(file, key, spec)
+
+    # expand
+    runs: list[Run] = []
+    points = list(itertools.product(*grid.values())) if grid else [()]
+    for s in names:
+        base = _loaded(file, paths[s], {ALIASES.get(k, k): v for k, v in fixed.items()}, "batch.set")
+        for controller in controllers or list(base.controllers):
+            for point in points:
+                for seed in seeds:
+                    params = dict(fixed)
+                    params.update(zip(grid.keys(), point))
+                    over = {ALIASES.get(k, k): v for k, v in params.items()}
+                    for key, spec in random.items():
+                        dotted = ALIASES.get(key, key)
+                        base_value = _lookup(base.raw, dotted)
+                        if next(iter(spec)) == "scale" and base_value is None:
+                            raise _fail(file, f"batch.random.{key}", f"scale needs a value of {dotted} "
+                                        f"in {s}, which has none")
+                        params[key] = over[dotted] = _draw(file, key, spec, seed, base_value)
+                    over["run.seed"] = seed
+                    ident = json.dumps([s, controller, seed, sorted(over.items())], sort_keys=True)
+                    run_id = hashlib.sha1(ident.encode()).hexdigest()[:12]
+                    runs.append(Run(run_id, s, paths[s], controller, seed, params, over))
+    # every run's scenario must load (a grid value out of range names its run)
+    checked = set()
+    for r in runs:
+        key = json.dumps([r.path, sorted(r.overrides.items())], sort_keys=True)
+        if key not in checked:
+            checked.add(key)
+            _loaded(file, r.path, r.overrides, f"run {r.run_id} ({describe(r)})")
+        if r.controller == "tsm-lpf" and load_scenario(r.path, r.overrides).gains.lpf_cutoff is None:
+            raise _fail(file, "batch.controllers", f"tsm-lpf needs control.lpf_cutoff in {r.scenario}")
+    digest = hashlib.sha1("".join(r.run_id for r in runs).encode()).hexdigest()[:16]
+    params = list(fixed) + list(grid) + list(random)
+    return Batch(file=file, runs=runs, params=params, save_series=save_series, digest=digest)
+
+
+def _loaded(file, path: str, overrides: dict, where: str):
+    try:
+        return load_scenario(path, overrides)
+    except ScenarioError as exc:
+        raise UserInputError(f"{file}: {where}: {exc}") from None
+
+
+def describe(run: Run) -> str:
+    """One line naming a run: scenario, controller, seed and parameters."""
+    parts = [run.scenario, run.controller, f"seed {run.seed}"]
+    parts += [f"{k} = {_short(v)}" for k, v in run.params.items()]
+    return ", ".join(parts)
+
+
+def _short(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_short(x) for x in v) + "]"
+    return str(v)
+

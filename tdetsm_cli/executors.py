@@ -1,0 +1,110 @@
+"""Where a batch's runs go: this machine's cores, or a Dask cluster.
+
+The runs are dealt out in chunks, in the batch file's order; each chunk is one lockstep batch
+(``batch.py``) and comes back as its results rows.  The executor changes where a chunk runs,
+never its numbers: a run is deterministic, so the same file and seeds give the same rows on
+any executor and any number of workers.
+
+- ``local`` (default): with the compiled core, the chunks run in this process on ``workers``
+  threads; without it, on ``workers`` processes.
+- ``dask-local``: a ``distributed.LocalCluster`` of ``workers`` processes, started here.
+- ``dask://HOST:PORT``: an existing Dask scheduler; its workers need tdetsm installed.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+
+from . import compiled, store
+from .batch import simulate_batch
+from .batchfile import Run
+from .errors import UserInputError
+from .scenarios import load_scenario
+
+CHUNK_PER_WORKER = 4  # runs per worker in a local chunk: progress and resume at that grain
+DASK_CHUNK = 4  # runs per Dask task
+
+
+def run_chunk(runs: list[Run], threads: int = 1, keep_results: bool = False) -> list[tuple]:
+    """Run a chunk as one lockstep batch: ``(row, result or None)`` per run, in order.
+
+    ``keep_results`` returns the full results (for saving time series), else None.
+    """
+    scenarios = [load_scenario(r.path, r.overrides) for r in runs]
+    try:
+        outcomes = simulate_batch([(sc, r.controller, None) for sc, r in zip(scenarios, runs)],
+                                  threads=threads)
+    except Exception as exc:  # noqa: BLE001 - a failure of the batch is recorded per run
+        outcomes = [exc] * len(runs)
+    out = []
+    for r, sc, o in zip(runs, scenarios, outcomes):
+        wall = getattr(o, "wall_time", 0.0)
+        finished = not isinstance(o, Exception)
+        out.append((store.row(r, sc, o, wall), o if (keep_results and finished) else None))
+    return out
+
+
+def parse_executor(text: str) -> str:
+    if text in ("local", "dask-local") or (text.startswith("dask://") and ":" in text[7:]):
+        return text
+    raise UserInputError(f"--executor {text!r}: one of local, dask-local, dask://HOST:PORT")
+
+
+def _chunks(runs: list[Run], size: int) -> list[list[Run]]:
+    return [runs[i:i + size] for i in range(0, len(runs), size)]
+
+
+def execute(runs: list[Run], executor: str = "local", workers: int | None = None,
+            keep_results: bool = False) -> Iterator[list[tuple]]:
+    """Run ``runs``; yield each chunk's ``(row, result)`` pairs as soon as it is done."""
+    workers = workers or os.cpu_count() or 1
+    if not runs:
+        return
+    if executor == "local":
+        yield from _local(runs, workers, keep_results)
+    else:
+        yield from _dask(runs, executor, workers, keep_results)
+
+
+def _local(runs, workers, keep_results):
+    if compiled.library() is not None or workers == 1:
+        for chunk in _chunks(runs, CHUNK_PER_WORKER * workers):
+            yield run_chunk(chunk, workers, keep_results)
+        return
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(run_chunk, c, 1, keep_results) for c in _chunks(runs, DASK_CHUNK)]
+        for f in as_completed(futures):
+            yield f.result()
+
+
+def _dask(runs, executor, workers, keep_results):
+    try:
+        from distributed import Client, LocalCluster, as_completed as dask_completed
+    except ImportError:
+        raise UserInputError(f"--executor {executor}: needs dask.distributed "
+                             "(pip install \"tdetsm[dask]\")") from None
+    cluster = None
+    try:
+        if executor == "dask-local":
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            address = "tcp://" + executor[len("dask://"):]
+            try:
+                client = Client(address, timeout=10)
+            except OSError as exc:
+                raise UserInputError(f"--executor {executor}: no Dask scheduler answers "
+                                     f"({exc})") from None
+        with client:
+            futures = [client.submit(run_chunk, c, 1, keep_results, pure=False)
+                       for c in _chunks(runs, DASK_CHUNK)]
+            for f in dask_completed(futures):
+                yield f.result()
+    finally:
+        if cluster is not None:
+            cluster.close()
+

@@ -1,0 +1,92 @@
+"""The results table of a batch: rows grouped, mean and spread over the seeds.
+
+``summarize(folder, by)`` groups the finished rows of ``results.csv`` by scenario, controller
+and the parameters ``by`` (default: every batch parameter, so that each group is one point of
+the grid and the statistics run over the seeds), and gives per error column the mean and the
+sample standard deviation of the RMS, in the scenario's report unit.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+
+from .errors import UserInputError
+from .scenarios import UNIT_LABELS, UNITS
+from .store import read_results
+
+FIXED = ("run_id", "scenario", "controller", "seed", "status", "reason", "report_unit", "wall_s")
+
+
+def parameters(head: list[str]) -> list[str]:
+    """The batch parameter columns of a results header."""
+    end = head.index("status")
+    return head[4:end]
+
+
+def summarize(folder, by: list[str] | None = None) -> dict:
+    head, rows = read_results(folder)
+    params = parameters(head)
+    by = params if by is None else list(by)
+    bad = [b for b in by if b not in params and b != "seed"]
+    if bad:
+        raise UserInputError(f"--by {bad[0]}: not a parameter of {folder}; one of "
+                             f"{', '.join(params + ['seed']) or 'seed'}")
+    metrics = [c for c in head if c.startswith("rms_")]
+    groups: dict[tuple, dict] = {}
+    for r in rows:
+        key = (r["scenario"], r["controller"], *(r[b] for b in by))
+        g = groups.setdefault(key, {"rows": [], "failed": 0})
+        if r["status"] == "finished":
+            g["rows"].append(r)
+        else:
+            g["failed"] += 1
+    out = []
+    for key, g in groups.items():
+        rec = {"scenario": key[0], "controller": key[1]}
+        rec.update({b: _parse(v) for b, v in zip(by, key[2:])})
+        rec["runs"] = len(g["rows"])
+        rec["failed"] = g["failed"]
+        units = {r["report_unit"] for r in g["rows"]}
+        unit = units.pop() if len(units) == 1 else None
+        rec["unit"] = UNIT_LABELS[unit] if unit else None
+        scale = UNITS[unit] if unit else 1.0
+        stats = {}
+        for m in metrics:
+            vals = [float(r[m]) * scale for r in g["rows"] if r.get(m, "") != ""]
+            if not vals:
+                continue
+            # exact for equal values (statistics works in fractions): no 1e-16 spreads
+            sd = statistics.stdev(vals) if len(vals) > 1 else 0.0
+            stats[_column(m)] = {"mean": statistics.fmean(vals), "std": sd}
+        rec["rms"] = stats
+        out.append(rec)
+    return {"folder": str(folder), "group_by": ["scenario", "controller", *by],
+            "parameters": params, "runs": len(rows), "groups": out}
+
+
+def _column(metric: str) -> str:
+    """rms_q1_rad -> q1."""
+    return metric[len("rms_"):].rsplit("_", 1)[0]
+
+
+def _parse(v: str):
+    try:
+        return json.loads(v)
+    except ValueError:
+        return v
+
+
+def to_csv_rows(rep: dict) -> tuple[list[str], list[list]]:
+    cols = sorted({c for g in rep["groups"] for c in g["rms"]}, key=lambda c: c)
+    keys = rep["group_by"]
+    head = keys + ["runs", "failed", "unit"] + [f"{c}_{s}" for c in cols for s in ("mean", "std")]
+    body = []
+    for g in rep["groups"]:
+        line = [json.dumps(g[k]) if isinstance(g[k], list) else g[k] for k in keys]
+        line += [g["runs"], g["failed"], g["unit"] or ""]
+        for c in cols:
+            st = g["rms"].get(c)
+            line += [repr(st["mean"]), repr(st["std"])] if st else ["", ""]
+        body.append(line)
+    return head, body
