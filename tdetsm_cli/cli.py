@@ -247,9 +247,11 @@ def rerun(folder, as_json):
 @cli.command()
 @click.argument("scenario")
 @click.option("--controllers", help="Comma-separated rows (default: the scenario's control.controllers).")
+@click.option("--plot", "plot_file", type=click.Path(dir_okay=False),
+              help="Also write the comparison figure (errors against time) to this .png or .pdf.")
 @WORKERS
 @scenario_options
-def compare(scenario, controllers, workers, as_json, payload, **opts):
+def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts):
     """Compare the controllers on the same plant: RMS error per joint, beside the paper's.
 
     SCENARIO is a name from `tdetsm list` or a path to a TOML file.  With --payload KG one
@@ -265,10 +267,36 @@ def compare(scenario, controllers, workers, as_json, payload, **opts):
         if bad:
             raise click.BadParameter(f"unknown controller {bad[0]!r} (one of {', '.join(CONTROLLERS)})",
                                      param_hint="--controllers")
+    if plot_file and not plot_file.lower().endswith((".png", ".pdf")):
+        raise UserInputError(f"--plot {plot_file}: the file must end in .png or .pdf")
     with _busy(as_json, f"simulating {scenario} ..."):
-        rep = studies.compare(scenario, values, origin, controllers=names, payload=payload,
-                              workers=workers)
+        sc, outcomes = studies.compare_outcomes(scenario, values, origin, controllers=names,
+                                                payload=payload, workers=workers)
+    rep = metrics.report(sc, outcomes)
+    if plot_file:
+        from . import plots
+        rep["plot"] = str(plots.save(plots.comparison(sc, outcomes), plot_file))
     _emit(rep, as_json, report.print_comparison)
+    if plot_file and not as_json:
+        click.echo(f"figure: {plot_file}")
+
+
+@cli.command()
+@click.argument("paths", nargs=-1, required=True, type=click.Path())
+@click.option("--kind", type=click.Choice(["tracking", "error", "torque", "tde", "sweep", "batch"]),
+              default="error", show_default=True, help="Which figure (see README, Plots).")
+@click.option("--param", help="For --kind sweep: the batch parameter on the x axis (default: the first).")
+@click.option("--output", "-o", type=click.Path(dir_okay=False),
+              help="Image file, .png or .pdf (default: KIND.png in the first folder).")
+def plot(paths, kind, param, output):
+    """Plot saved runs (several are overlaid) or a batch folder, as the paper's figures.
+
+    Example: tdetsm plot runs/hsia runs/tsm --kind error -o errors.pdf
+    """
+    from . import plots
+    fig = plots.figure(list(paths), kind, param)
+    target = plots.save(fig, output or Path(paths[0]) / f"{kind}.png")
+    click.echo(str(target))
 
 
 @cli.command()

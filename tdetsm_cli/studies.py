@@ -135,8 +135,17 @@ def compare(scenario: str, overrides: dict | None = None, origin: dict | None = 
             workers: int | None = None) -> dict:
     """The comparison report of a scenario's controllers; with ``payload`` (kg), one more row:
     the proposed control with that payload in the plant and the gains unchanged (Table 5)."""
+    sc, outcomes = compare_outcomes(scenario, overrides, origin, controllers=controllers,
+                                    payload=payload, workers=workers)
+    return metrics.report(sc, outcomes)
+
+
+def compare_outcomes(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
+                     controllers: list[str] | None = None, payload: float | None = None,
+                     workers: int | None = None) -> tuple[Scenario, dict]:
+    """The scenario and the runs of its comparison: {row key: result or divergence}."""
     sc, keys, tasks = _compare_tasks(scenario, overrides, origin, controllers, payload)
-    return metrics.report(sc, dict(zip(keys, run_tasks(tasks, workers))))
+    return sc, dict(zip(keys, run_tasks(tasks, workers)))
 
 
 def _sweep_tasks(scenario, param, values, overrides, origin, controller):
