@@ -1,9 +1,11 @@
-"""Lockstep batches: N runs stepped together in one loop of the compiled core.
+"""Batches: N runs in one call of the compiled core, on one or more threads.
 
-Each control period, the core advances every run of the batch by one period in turn (sensor,
-controller, plant), on one or more threads (each thread takes every threads-th run).  The runs
-may differ in anything: controller, gains, seed, sensor, friction, payload (each run has its
-own model), even robot or time grid (a shorter run simply finishes first).
+Each thread takes the next run not yet started and steps it to its end (sensor, controller,
+plant, period by period).  An earlier version stepped all runs together period by period
+(lockstep); with a compiled loop that only made threads wait for each other's slowest run
+(runs of other gains cost up to five times as much), so each run now goes on its own.  The
+runs may differ in anything: controller, gains, seed, sensor, friction, payload (each run has
+its own model), even robot or time grid.
 
 Each run's arithmetic is its own and is the same code as a run alone, so a run in a batch
 gives the same numbers as the same run alone, bit for bit, whatever the batch and the number
@@ -22,7 +24,7 @@ from .simulation import Prepared, run_python
 
 
 def simulate_batch(cases: list[tuple[Scenario, str, int | None]], threads: int = 1) -> list:
-    """Run ``(scenario, controller, seed)`` cases in lockstep on ``threads`` threads; one result
+    """Run ``(scenario, controller, seed)`` cases on ``threads`` threads; one result
     (or the run's ``SimulationDiverged``) per case, in order.  Seed None means the scenario's
     ``run.seed``.  Every case is validated before anything runs."""
     start = time.perf_counter()

@@ -4,7 +4,7 @@ Every figure is measured on the machine it runs on, in one process, so that rati
 cases of one run are fair on a shared machine.  A single case is timed three times and the
 median kept (one run where the Python implementation runs).  A batch case is a gamma x beta x
 seed study: run i has gamma = 0.1 + 0.1 (i mod 10), beta = the scenario's x (1 + (i div 10)
-mod 10) and seed i + 1, stepped as lockstep batches of at most ``CHUNK`` runs (the logs of a
+mod 10) and seed i + 1, run as batches of at most ``CHUNK`` runs (the logs of a
 100-run chunk of ``puma`` take about 0.5 GB) on ``workers`` threads; its wall time includes
 loading the scenarios and building the results.
 """

@@ -178,7 +178,7 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
     results = Results(folder, b, fresh=fresh)
     pending = [r for r in b.runs if r.run_id not in results.done]
     console = Console(stderr=True)
-    quiet = as_json or not console.is_terminal
+    quiet = as_json or not (console.is_terminal and sys.stdout.isatty())
     failed = 0
     by_id = {r.run_id: r for r in pending}
     with report.batch_progress(console, len(b.runs), len(b.runs) - len(pending), quiet) as advance:
@@ -395,7 +395,7 @@ class _busy:
 @click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm", show_default=True)
 @click.option("--duration", type=float, help="Trajectory time to simulate, s (default: each scenario's).")
 @click.option("--batch", "batch_sizes", type=click.IntRange(min=1), multiple=True,
-              help="Also time a gamma x beta x seed study of N runs in lockstep batches; repeat "
+              help="Also time a gamma x beta x seed study of N runs in batches; repeat "
                    "for several N.")
 @click.option("--scaling", is_flag=True,
               help="Batches of 1, 10, 100 and 1000 runs on 1 worker and on all cores.")

@@ -273,7 +273,7 @@ def _term(term, n: int) -> tuple:
 
 
 def run(runs: list[CoreRun], threads: int = 1) -> None:
-    """Run the prepared runs in lockstep on ``threads`` threads (the GIL is released)."""
+    """Run the prepared runs on ``threads`` threads (the GIL is released)."""
     lib = library()
     specs = (ctypes.POINTER(RunSpec) * len(runs))(*[ctypes.pointer(r.spec) for r in runs])
     lib.tdetsm_run_batch(specs, len(runs), int(threads))

@@ -1,6 +1,6 @@
 """Where a batch's runs go: this machine's cores, or a Dask cluster.
 
-The runs are dealt out in chunks, in the batch file's order; each chunk is one lockstep batch
+The runs are dealt out in chunks, in the batch file's order; each chunk is one batch
 (``batch.py``) and comes back as its results rows.  The executor changes where a chunk runs,
 never its numbers: a run is deterministic, so the same file and seeds give the same rows on
 any executor and any number of workers.
@@ -24,12 +24,12 @@ from .batchfile import Run
 from .errors import UserInputError
 from .scenarios import load_scenario
 
-CHUNK_PER_WORKER = 4  # runs per worker in a local chunk: progress and resume at that grain
+CHUNK_PER_WORKER = 8  # runs per worker in a local chunk: progress and resume at that grain
 DASK_CHUNK = 4  # runs per Dask task
 
 
 def run_chunk(runs: list[Run], threads: int = 1, keep_results: bool = False) -> list[tuple]:
-    """Run a chunk as one lockstep batch: ``(row, result or None)`` per run, in order.
+    """Run a chunk as one batch: ``(row, result or None)`` per run, in order.
 
     ``keep_results`` returns the full results (for saving time series), else None.
     """

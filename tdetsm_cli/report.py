@@ -116,7 +116,7 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
     batches = [r for r in rows if "runs" in r]
     if not batches:
         return
-    table = Table(title="Lockstep batches: a gamma x beta x seed study (aggregate)",
+    table = Table(title="Batches: a gamma x beta x seed study (aggregate)",
                   caption="sim s per wall s over all runs; includes loading the scenarios and "
                           "building the results", caption_justify="left")
     for name in ("case", "runs", "workers", "finished", "wall s", "runs / s", "sim s / wall s"):

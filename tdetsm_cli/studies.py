@@ -69,7 +69,7 @@ def _run_task(task: tuple) -> SimulationResult | SimulationDiverged:
 def run_tasks(tasks: list[tuple], workers: int | None = None) -> list:
     """Run (scenario path, overrides, controller) tasks on ``workers`` cores; results in order.
 
-    With the compiled core, the tasks are one lockstep batch (``batch.py``) on ``workers``
+    With the compiled core, the tasks are one batch (``batch.py``) on ``workers``
     threads; without it, they go one by one to ``workers`` processes.  Each run's numbers are
     the same whatever the number of workers.  A divergence comes back as its
     ``SimulationDiverged``.

@@ -1,4 +1,4 @@
-"""Lockstep batches (tdetsm_cli/batch.py): a run in a batch is the same run alone, bit for bit."""
+"""Batches (tdetsm_cli/batch.py): a run in a batch is the same run alone, bit for bit."""
 
 import numpy as np
 from tdetsm_cli import SimulationDiverged, load_scenario, simulate
@@ -58,7 +58,7 @@ def test_stick_slip_payload_and_saturation_on_the_puma():
 
 def test_mixed_robots_and_grids_on_two_threads():
     """Runs of different robots, durations and control periods share one batch; on one thread
-    or two, each equals its run alone, bit for bit (each thread takes every other run)."""
+    or two, each equals its run alone, bit for bit (threads take the runs as they come)."""
     cases = [(load_scenario("sim-two", {"run.duration": 1.0}), "tsm", None),
              (load_scenario("sim-two", {"run.duration": 2.0}), "jin", 4),
              (load_scenario("sim-one", {"run.duration": 1.5}), "tsm", None),

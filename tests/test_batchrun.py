@@ -143,6 +143,21 @@ def test_batch_writes_rows_and_a_rerun_skips_them(tmp_path):
     assert g["runs"] == 2 and g["rms"]["q1"]["std"] > 0  # sim-two's noise differs by seed
 
 
+def test_summarize_by_a_parameter_as_csv_and_json(tmp_path):
+    folder = tmp_path / "res"
+    assert tdetsm("batch", str(write(tmp_path, SMALL)), "--out", str(folder), cwd=tmp_path).returncode == 0
+    out = tdetsm("summarize", str(folder), "--by", "gamma", "--csv", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    table = list(csv.DictReader(out.stdout.splitlines()))
+    assert [(r["controller"], r["gamma"], r["runs"]) for r in table] == [
+        ("hsia", "0.3", "2"), ("hsia", "0.6", "2"), ("tsm", "0.3", "2"), ("tsm", "0.6", "2")]
+    assert {"q1_mean", "q1_std", "q2_mean", "q2_std", "unit"} <= set(table[0])
+    rep = json.loads(tdetsm("summarize", str(folder), "--by", "seed", "--json", cwd=tmp_path).stdout)
+    assert rep["group_by"] == ["scenario", "controller", "seed"] and len(rep["groups"]) == 4
+    bad = tdetsm("summarize", str(folder), "--by", "colour", cwd=tmp_path)
+    assert bad.returncode == 2 and "--by colour" in bad.stderr
+
+
 def test_a_killed_batch_resumes_without_losing_or_repeating_a_run(tmp_path):
     """Kill -9 in the middle of a batch: every row on disk is whole; the rerun finishes the
     rest, and the file equals that of an uninterrupted batch, row for row."""

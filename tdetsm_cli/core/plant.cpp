@@ -1,12 +1,13 @@
 // The compiled simulation core: the event-located RK4 plant of eventplant.py, the Moreau
 // fallback of plant.py, the sensor, the controller (controller.hpp) and the loop of
-// simulation.py, for one run or a lockstep batch of runs.  Pinocchio is the dynamics engine:
+// simulation.py, for one run or a batch of runs on threads.  Pinocchio is the dynamics engine:
 // its ABA, CRBA and non-linear effects, from its headers, on a model rebuilt here joint by
 // joint from the Python model (compiled.py hands over the joint types, placements,
 // inertias, armature and gravity).  Each function says which Python function it mirrors;
 // the algorithms are documented there.
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -547,8 +548,7 @@ struct Arm {
   }
 };
 
-// One run of simulation.py's loop, advanced one control period at a time (so that a batch
-// can step its runs in lockstep).
+// One run of simulation.py's loop, advanced one control period at a time.
 struct Run {
   RunSpec* r;
   Arm arm;
@@ -680,33 +680,26 @@ struct Run {
 
 extern "C" {
 
-// Run `count` runs in lockstep, each control period for all of them in turn, on `threads`
-// threads (each thread takes every threads-th run).  A run that fails stops; the others go
-// on.  Each run's arithmetic is its own, so the numbers do not depend on the grouping.
+// Run `count` runs on `threads` threads.  Each thread takes the next run not yet started and
+// steps it to its end (a run's state stays in cache, and threads never wait for each other
+// but at the end).  A run that fails stops; the others go on.  Each run's arithmetic is its
+// own, so the numbers do not depend on the grouping or the number of threads.
 void tdetsm_run_batch(RunSpec** specs, int count, int threads) {
-  auto work = [&](int first) {
-    std::vector<std::unique_ptr<Run>> runs;
-    for (int i = first; i < count; i += threads) {
-      runs.emplace_back(new Run());
-      runs.back()->init(specs[i]);
-    }
-    bool active = true;
-    while (active) {
-      active = false;
-      for (auto& run : runs)
-        if (!run->done) {
-          run->step();
-          active = true;
-        }
+  std::atomic<int> next{0};
+  auto work = [&]() {
+    for (int i = next++; i < count; i = next++) {
+      std::unique_ptr<Run> run(new Run());
+      run->init(specs[i]);
+      while (!run->done) run->step();
     }
   };
   threads = std::max(1, std::min(threads, count));
   if (threads == 1) {
-    work(0);
+    work();
     return;
   }
   std::vector<std::thread> pool;
-  for (int j = 0; j < threads; ++j) pool.emplace_back(work, j);
+  for (int j = 0; j < threads; ++j) pool.emplace_back(work);
   for (auto& th : pool) th.join();
 }
 
