@@ -99,7 +99,7 @@ def list_cmd():
 @cli.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def robots(as_json):
-    """List the robots in urdf/: joints, torque limits, total mass.
+    """List the robots: urdf/'s and example-robot-data's arms, with joints, limits, mass.
 
     Example: tdetsm robots
     """

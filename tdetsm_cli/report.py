@@ -129,12 +129,15 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
 
 
 def print_robots(rows: list[dict], console: Console) -> None:
-    table = Table(title="Robots in urdf/ (limits from the URDF; gravity is -z)")
-    for name in ["robot", "joints", "torque limits (N m)", "mass (kg)", "links"]:
+    table = Table(title="Robots tdetsm knows (limits from the URDF; gravity is -z)",
+                  caption="mass: the moving links'. A scenario's robot.urdf is one of these "
+                          "names or a path to a .urdf file.", caption_justify="left")
+    for name in ["robot", "from", "joints", "torque limits (N m)", "speed limits (rad/s)", "mass (kg)"]:
         table.add_column(name, justify="right" if name == "mass (kg)" else "left")
     for r in rows:
-        table.add_row(r["name"], ", ".join(r["joints"]), ", ".join(f"{x:g}" for x in r["effort_limit"]),
-                      f"{r['mass']:.3f}", ", ".join(r["links"]))
+        table.add_row(r["name"], r["source"], f"{len(r['joints'])}: " + ", ".join(r["joints"]),
+                      ", ".join(f"{x:g}" for x in r["effort_limit"]),
+                      ", ".join(f"{x:.3g}" for x in r["velocity_limit"]), f"{r['mass']:.3f}")
     console.print(table)
 
 

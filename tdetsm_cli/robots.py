@@ -38,6 +38,9 @@ class Robot:
     effort_limit : (n,) torque limits from the URDF, N m.
     lower, upper : (n,) joint position limits from the URDF, rad.
     velocity_limit : (n,) velocity limits from the URDF, rad/s.
+    damping, friction : (n,) the URDF's ``<dynamics damping friction>`` (0 where it gives
+    none): viscous N m s/rad and Coulomb N m, the plant's default friction.
+    locked : joints of the URDF held fixed (removed from the model).
     """
 
     name: str
@@ -48,6 +51,9 @@ class Robot:
     lower: np.ndarray
     upper: np.ndarray
     velocity_limit: np.ndarray
+    damping: np.ndarray = None
+    friction: np.ndarray = None
+    locked: tuple[str, ...] = ()
 
     @property
     def n(self) -> int:
@@ -81,14 +87,71 @@ def with_armature(robot: Robot, armature: np.ndarray) -> Robot:
     return replace(robot, model=model)
 
 
+# Fixed-base arms of example-robot-data: name -> the URDF under its robots/ folder.  Recent
+# releases ship the files without a Python loader; they are found through the installed
+# distribution's file list (``erd_root``).
+ERD_ARMS = {
+    "ur3": "ur_description/urdf/ur3_robot.urdf",
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "ur10": "ur_description/urdf/ur10_robot.urdf",
+    "panda": "panda_description/urdf/panda.urdf",
+    "kinova": "kinova_description/robots/kinova.urdf",
+    "z1": "z1_description/urdf/z1.urdf",
+    "xarm7": "xarm_description/urdf/xarm7.urdf",
+    "so100": "so_arm_description/urdf/so100.urdf",
+    "so101": "so_arm_description/urdf/so101.urdf",
+}
+CONTINUOUS_RANGE = 4.0 * np.pi  # rad: a continuous joint becomes revolute on [-4 pi, 4 pi]
+
+
+def erd_root() -> Path | None:
+    """The installed example-robot-data's ``robots/`` folder, or None."""
+    from importlib import metadata
+    try:
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        return None
+    for f in dist.files or []:
+        parts = Path(str(f)).parts
+        if "example-robot-data" in parts and "robots" in parts:
+            i = parts.index("robots")
+            root = Path(dist.locate_file(Path(*parts[:i + 1])))
+            if root.is_dir():
+                return root
+    return None
+
+
+def erd_arms() -> dict[str, Path]:
+    """The example-robot-data arms present on this machine: name -> URDF."""
+    root = erd_root()
+    if root is None:
+        return {}
+    return {name: root / rel for name, rel in ERD_ARMS.items() if (root / rel).is_file()}
+
+
 def known_robots() -> list[str]:
-    """Names of the URDFs shipped in ``urdf/``."""
-    return shipped_names("urdf", ".urdf")
+    """Names of the robots tdetsm knows: the URDFs in ``urdf/``, then example-robot-data's."""
+    return shipped_names("urdf", ".urdf") + [n for n in ERD_ARMS if n in erd_arms()]
 
 
 def resolve_urdf(name_or_path: str | Path) -> Path:
-    """A URDF path from a shipped robot's name or a file path."""
-    return resolve("urdf", name_or_path, ".urdf", RobotError)
+    """A URDF path from a robot's name (``urdf/`` or example-robot-data) or a file path."""
+    name = str(name_or_path)
+    if name in ERD_ARMS and name not in shipped_names("urdf", ".urdf"):
+        found = erd_arms().get(name)
+        if found is None:
+            root = erd_root()
+            where = f"in {root}" if root else "(example-robot-data is not installed)"
+            raise RobotError(f"robot {name!r}: example-robot-data's {ERD_ARMS[name]} is not "
+                             f"there {where}")
+        return found
+    try:
+        return resolve("urdf", name_or_path, ".urdf", RobotError)
+    except RobotError as exc:
+        if Path(name).suffix == ".urdf" or Path(name).exists():
+            raise
+        raise RobotError(f"unknown robot {name!r}: known robots are {', '.join(known_robots())}, "
+                         "or give a path to a .urdf file") from exc
 
 
 @contextlib.contextmanager
@@ -133,35 +196,89 @@ def describe(robot: Robot) -> dict:
         "links": [link.name for link in urdf.robot.links],
         "joints": list(robot.joint_names),
         "effort_limit": robot.effort_limit.tolist(),
+        "velocity_limit": robot.velocity_limit.tolist(),
         "lower": robot.lower.tolist(),
         "upper": robot.upper.tolist(),
         "mass": float(sum(masses)),
+        "source": "example-robot-data" if robot.name in ERD_ARMS else "urdf/",
     }
 
 
-def load_robot(name_or_path: str | Path, *, gravity: float = 9.81) -> Robot:
-    """Load a robot by shipped name (``"planar_2dof"``) or URDF path.
+def _arm_xml(path: Path) -> str:
+    """The URDF's text for Pinocchio: continuous joints as revolute on [-4 pi, 4 pi] (the same
+    dynamics; q stays one angle per joint), a floating or planar joint refused."""
+    tree = ElementTree.parse(path)
+    for joint in tree.getroot().iter("joint"):
+        kind = joint.get("type")
+        if kind in ("floating", "planar"):
+            raise RobotError(f"{path}: joint {joint.get('name')!r} is {kind}: tdetsm simulates "
+                             "fixed-base arms (revolute and prismatic joints)")
+        if kind == "continuous":
+            joint.set("type", "revolute")
+            limit = joint.find("limit")
+            if limit is None:
+                limit = ElementTree.SubElement(joint, "limit", effort="0", velocity="0")
+            limit.set("lower", repr(-CONTINUOUS_RANGE))
+            limit.set("upper", repr(CONTINUOUS_RANGE))
+    return ElementTree.tostring(tree.getroot(), encoding="unicode")
 
-    ``gravity`` is the magnitude in m/s^2 along -z.
+
+def _check_inertia(path: Path, model: pin.Model) -> None:
+    """Every body inertia positive semi-definite; M(q) positive definite at mid-range."""
+    for i in range(1, model.njoints):
+        I = model.inertias[i]
+        eig = np.linalg.eigvalsh(I.inertia)
+        if I.mass < 0 or eig.min() < -1e-12 * max(1.0, eig.max()):
+            raise RobotError(f"{path}: the inertia carried by joint {model.names[i]!r} is not "
+                             f"positive semi-definite (mass {I.mass:g}, eigenvalues "
+                             f"{', '.join(f'{e:.3g}' for e in eig)})")
+    q = np.clip(np.zeros(model.nq), model.lowerPositionLimit, model.upperPositionLimit)
+    M = pin.crba(model, model.createData(), q)
+    M = np.triu(M) + np.triu(M, 1).T
+    eig = np.linalg.eigvalsh(M)
+    if eig.min() <= 0.0:
+        j = int(np.argmin(np.diag(M)))
+        raise RobotError(f"{path}: the joint-space inertia is not positive definite "
+                         f"(smallest eigenvalue {eig.min():.3g}; joint {model.names[j + 1]!r} "
+                         "moves no mass: give its child link an inertia, or lock it)")
+
+
+def load_robot(name_or_path: str | Path, *, gravity: float = 9.81, lock=()) -> Robot:
+    """Load a robot by name (``"planar_2dof"``, ``"ur5"``) or URDF path.
+
+    ``gravity`` is the magnitude in m/s^2 along -z.  ``lock`` names joints held fixed (at 0,
+    or at the middle of their range when 0 is outside it) and removed from the model, e.g.
+    a gripper's fingers.  Meshes are never loaded: the dynamics need none.
     """
     path = resolve_urdf(name_or_path)
     check_urdf(path)
+    xml = _arm_xml(path)
     try:
         with _stderr_silenced():  # urdfdom prints its own parse errors; ours is one line
-            model = pin.buildModelFromUrdf(str(path))
+            model = pin.buildModelFromXML(xml)
     except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError on bad XML
         raise RobotError(f"{path}: cannot be loaded as a URDF ({exc})") from None
     if model.nv == 0:
         raise RobotError(f"{path}: the URDF has no movable joint")
     if model.nq != model.nv:
-        raise RobotError(
-            f"{path}: only revolute and prismatic joints are supported "
-            f"(nq = {model.nq}, nv = {model.nv}: a continuous, planar or floating joint)"
-        )
+        raise RobotError(f"{path}: only revolute and prismatic joints are supported "
+                         f"(nq = {model.nq}, nv = {model.nv})")
+    lock = tuple(lock)
+    if lock:
+        names = [model.names[j] for j in range(1, model.njoints)]
+        bad = [j for j in lock if j not in names]
+        if bad:
+            raise RobotError(f"{path}: lock: no movable joint {bad[0]!r} (joints: {', '.join(names)})")
+        if len(set(lock)) == len(names):
+            raise RobotError(f"{path}: lock: every joint would be locked")
+        lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+        q_ref = np.where((lo <= 0.0) & (0.0 <= hi), 0.0, 0.5 * (lo + hi))
+        model = pin.buildReducedModel(model, [model.getJointId(j) for j in lock], q_ref)
+    _check_inertia(path, model)
     model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
     names = tuple(model.names[j] for j in range(1, model.njoints))
     return Robot(
-        name=path.stem,
+        name=path.stem if str(name_or_path) not in ERD_ARMS else str(name_or_path),
         urdf=path,
         model=model,
         joint_names=names,
@@ -169,4 +286,7 @@ def load_robot(name_or_path: str | Path, *, gravity: float = 9.81) -> Robot:
         lower=np.array(model.lowerPositionLimit, dtype=float),
         upper=np.array(model.upperPositionLimit, dtype=float),
         velocity_limit=np.array(model.velocityLimit, dtype=float),
+        damping=np.array(model.damping, dtype=float),
+        friction=np.array(model.friction, dtype=float),
+        locked=lock,
     )

@@ -25,7 +25,7 @@ from .disturbance import Constant, Disturbance, Sine, Spring
 from .errors import RobotError, ScenarioError
 from .friction import JointFriction
 from .paths import data_dir, resolve, shipped_names
-from .robots import Robot, load_robot, resolve_urdf, with_armature, with_payload
+from .robots import Robot, load_robot, with_armature, with_payload
 from .sensors import Encoder, encoder_resolution
 from .trajectories import DecayingSine, LuChaotic, PlanarCircle, QuinticSegments
 
@@ -330,10 +330,13 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     urdf_ref: str | Path = urdf
     if urdf.endswith(".urdf"):
         urdf_ref = (path.parent / urdf) if not Path(urdf).is_absolute() else Path(urdf)
+    lock = rt.get("lock", [])
+    if not (isinstance(lock, list) and all(isinstance(j, str) for j in lock)):
+        raise rt.fail("lock", f"must be a list of joint names, got {_show(lock)}")
     try:
-        robot = load_robot(resolve_urdf(urdf_ref), gravity=gravity)
+        robot = load_robot(urdf_ref, gravity=gravity, lock=lock)
     except RobotError as exc:
-        raise ScenarioError(f"{file}: robot.urdf: {exc}") from None
+        raise ScenarioError(f"{file}: robot.{'lock' if 'lock:' in str(exc) else 'urdf'}: {exc}") from None
     n = robot.n
     rt.n = n
     armature = rt.vector("armature", 0.0, lo=0.0)
@@ -386,14 +389,14 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         raise pt.fail("step", f"must divide control.period = {period:g} s, got {step:g} s")
     pt.done()
 
-    # friction
+    # friction: by default the URDF's <dynamics friction damping> (zero where it has none)
     ft = _Table(file, "friction", top.get("friction", {}), origin, n)
-    coulomb = ft.vector("coulomb", 0.0, lo=0.0)
-    static = ft.vector("static", coulomb, lo=0.0)
+    coulomb = _friction_vector(ft, "coulomb", robot.friction, robot.friction, robot)
+    static = _friction_vector(ft, "static", coulomb, robot.friction, robot)
     if np.any(static < coulomb):
         raise ft.fail("static", f"must be >= friction.coulomb (breakaway >= sliding), got {static.tolist()}")
     friction = JointFriction(
-        viscous=ft.vector("viscous", 0.0, lo=0.0),
+        viscous=_friction_vector(ft, "viscous", robot.damping, robot.damping, robot),
         coulomb=coulomb,
         static=static,
         stribeck_velocity=ft.vector("stribeck_velocity", 0.01, lo=0.0, lo_open=True),
@@ -518,6 +521,24 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         settle_time=settle_time, divergence_error=divergence_error, paper=paper, raw=raw,
         output=output, payload=payload, integrator=integrator,
     )
+
+
+def _friction_vector(ft: _Table, key: str, default: np.ndarray, urdf: np.ndarray, robot) -> np.ndarray:
+    """A friction level: N m (N m s/rad for viscous) per joint, or ``{ effort = f }``: f times
+    each joint's effort limit where the URDF's <dynamics> gives no value, the URDF's value where
+    it does."""
+    value = ft.table.get(key)
+    if isinstance(value, dict):
+        ft.used.add(key)
+        f = value.get("effort")
+        if set(value) != {"effort"} or isinstance(f, bool) or not isinstance(f, (int, float)) or f < 0:
+            raise ft.fail(key, f"must be a number, a list of {ft.n} numbers or {{ effort = F }} "
+                          f"with F >= 0, got {_show(value)}")
+        limit = robot.effort_limit
+        if not np.all(np.isfinite(limit) & (limit > 0)):
+            raise ft.fail(key, "{ effort = F } needs every joint's effort limit in the URDF")
+        return np.where(urdf > 0.0, urdf, float(f) * limit)
+    return ft.vector(key, default, lo=0.0)
 
 
 def _fixed_vector(t: _Table, key: str, size: int) -> np.ndarray:

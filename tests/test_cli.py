@@ -120,11 +120,13 @@ def test_bench_prints_figures(tmp_path):
     assert row["controller_us_per_step"] > 0 and abs(sum(row["shares"].values()) - 1.0) < 1e-9
 
 
-def test_robots_lists_the_four_urdfs(tmp_path):
+def test_robots_lists_the_four_urdfs_and_example_robot_data_arms(tmp_path):
     out = tdetsm("robots", "--json", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     rows = {r["name"]: r for r in json.loads(out.stdout)["robots"]}
-    assert set(rows) == {"single_arm", "planar_2dof", "scara", "puma3"}
+    assert {"single_arm", "planar_2dof", "scara", "puma3"} <= set(rows)
+    assert {"ur3", "ur5", "ur10", "panda"} <= set(rows)  # example-robot-data 6 ships these
+    assert rows["ur5"]["source"] == "example-robot-data" and len(rows["ur5"]["joints"]) == 6
     assert rows["planar_2dof"]["mass"] == pytest.approx(2.0, rel=1e-12)
     assert rows["scara"]["effort_limit"] == pytest.approx([239.0, 73.6], rel=1e-12)
 

@@ -1,0 +1,162 @@
+"""Robots from anywhere: urdf/'s, example-robot-data's arms, user URDFs; locking joints; the
+URDF's limits and <dynamics> in the plant; clear errors for what cannot be simulated."""
+
+import math
+import shutil
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli.errors import RobotError, ScenarioError
+from tdetsm_cli.robots import CONTINUOUS_RANGE, erd_arms, known_robots, load_robot
+
+ARMS = sorted(erd_arms())
+
+
+def test_example_robot_data_arms_are_found():
+    assert {"ur3", "ur5", "ur10", "panda", "kinova", "z1", "xarm7"} <= set(ARMS)
+    assert set(ARMS) <= set(known_robots())
+
+
+@pytest.mark.parametrize("name", sorted(known_robots()))
+def test_every_known_robot_loads_with_a_positive_definite_inertia(name):
+    r = load_robot(name)
+    assert r.n == len(r.joint_names) == r.effort_limit.shape[0]
+    assert np.all(r.lower < r.upper)
+    q = np.clip(np.zeros(r.n), r.lower, r.upper)
+    M = pin.crba(r.model, r.model.createData(), q)
+    M = np.triu(M) + np.triu(M, 1).T
+    assert np.linalg.eigvalsh(M).min() > 0
+
+
+def test_limits_come_from_the_urdf():
+    ur5 = load_robot("ur5")
+    np.testing.assert_array_equal(ur5.effort_limit, [150, 150, 150, 28, 28, 28])
+    assert ur5.velocity_limit[0] == pytest.approx(3.15)
+
+
+def test_continuous_joints_become_revolute_over_four_turns():
+    kinova = load_robot("kinova")  # three continuous joints in the URDF
+    assert kinova.model.nq == kinova.model.nv == 6
+    assert np.isclose(kinova.upper, CONTINUOUS_RANGE).sum() == 3
+    # the same dynamics as Pinocchio's own unbounded joints, at the same angles
+    ref = pin.buildModelFromUrdf(str(kinova.urdf))
+    q = np.linspace(-1.0, 1.2, 6)
+    v = np.linspace(0.3, -0.4, 6)
+    q_ref = np.concatenate([[math.cos(x), math.sin(x)] if ref.joints[i + 1].nq == 2 else [x]
+                            for i, x in enumerate(q)])
+    a = pin.aba(kinova.model, kinova.model.createData(), q, v, np.ones(6))
+    ref.gravity.linear = kinova.model.gravity.linear
+    a_ref = pin.aba(ref, ref.createData(), q_ref, v, np.ones(6))
+    np.testing.assert_allclose(a, a_ref, rtol=1e-10, atol=1e-10)
+
+
+def test_locking_the_panda_fingers():
+    panda = load_robot("panda", lock=["panda_finger_joint1", "panda_finger_joint2"])
+    assert panda.n == 7 and panda.locked == ("panda_finger_joint1", "panda_finger_joint2")
+    assert all(j.startswith("panda_joint") for j in panda.joint_names)
+    with pytest.raises(RobotError, match="lock: no movable joint 'thumb'"):
+        load_robot("panda", lock=["thumb"])
+
+
+def _urdf(body: str) -> str:
+    return f'<?xml version="1.0"?>\n<robot name="t">\n<link name="base"/>\n{body}\n</robot>\n'
+
+
+LINK = ('<link name="l1"><inertial><mass value="{m}"/><origin xyz="0.1 0 0"/>'
+        '<inertia ixx="{i}" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
+        '<visual><geometry><mesh filename="package://nowhere/meshes/l1.stl"/></geometry></visual></link>')
+JOINT = ('<joint name="j1" type="{t}"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>'
+         '<limit lower="-1" upper="1" effort="10" velocity="2"/>'
+         '<dynamics damping="0.4" friction="0.7"/></joint>')
+
+
+def test_a_user_urdf_with_missing_meshes_loads_and_its_dynamics_tag_is_the_default_friction(tmp_path):
+    path = tmp_path / "arm.urdf"
+    path.write_text(_urdf(LINK.format(m=1.0, i=0.01) + JOINT.format(t="revolute")))
+    r = load_robot(path)
+    assert r.n == 1 and r.damping[0] == 0.4 and r.friction[0] == 0.7
+    sc_path = tmp_path / "arm.toml"
+    sc_path.write_text(SCENARIO.format(urdf="arm.urdf", friction="", q="0.0, 5.0, 0.0"))
+    sc = load_scenario(sc_path)
+    assert sc.friction.viscous[0] == 0.4 and sc.friction.coulomb[0] == 0.7
+    over = load_scenario(sc_path, {"friction.coulomb": 0.1})  # the scenario overrides it
+    assert over.friction.coulomb[0] == 0.1 and over.friction.static[0] == 0.1
+
+
+@pytest.mark.parametrize("body,needle", [
+    (LINK.format(m=1.0, i=-0.01) + JOINT.format(t="revolute"), "not positive semi-definite"),
+    (LINK.format(m=1.0, i=0.01) + JOINT.format(t="floating"), "is floating"),
+    (LINK.format(m=1.0, i=0.01) + JOINT.format(t="fixed"), "no movable joint"),
+    ("<link name='l1'/>" + JOINT.format(t="revolute"), "not positive definite"),
+])
+def test_urdfs_that_cannot_be_simulated_are_named_with_the_cause(tmp_path, body, needle):
+    path = tmp_path / "bad.urdf"
+    path.write_text(_urdf(body))
+    with pytest.raises(RobotError, match=needle) as info:
+        load_robot(path)
+    assert str(path) in str(info.value)
+
+
+SCENARIO = """
+name = "user-arm"
+[robot]
+urdf = "{urdf}"
+[control]
+period = 1e-3
+m_bar = 0.01
+k_p = 100.0
+k_d = 20.0
+beta = 10.0
+gamma = 0.5
+{friction}
+[trajectory]
+kind = "quintic"
+times = [0.0, 1.0, 2.0]
+positions_deg = [[{q}]]
+[run]
+duration = 2.0
+"""
+
+
+def test_effort_scaled_friction_and_a_scenario_on_example_robot_data_arms(tmp_path):
+    """{ effort = F } is F x the effort limit where the URDF gives no friction (UR5), and the
+    URDF's value where it does (Z1); the UR5 then tracks a small move.  (The Z1's wrist
+    inertias are far below M_bar = 0.05, where time delay estimation is unstable: choosing
+    M_bar per robot is the tuning guideline's job.)"""
+    for name in ("ur5", "z1"):
+        r = load_robot(name)
+        mid = np.degrees(0.5 * (np.clip(r.lower, -3, 3) + np.clip(r.upper, -3, 3)))
+        rows = ", ".join(f"[{m:.3f}, {m + 3:.3f}, {m:.3f}]" for m in mid)
+        text = SCENARIO.format(urdf=name, q="0", friction="[friction]\ncoulomb = { effort = 0.01 }")
+        text = text.replace("positions_deg = [[0]]", f"positions_deg = [{rows}]")
+        text = text.replace("m_bar = 0.01", "m_bar = 0.05")
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        sc = load_scenario(path, {"run.duration": 1.0})
+        expected = np.where(r.friction > 0, r.friction, 0.01 * r.effort_limit)
+        np.testing.assert_array_equal(sc.friction.coulomb, expected)
+        if name != "ur5":
+            continue
+        res = simulate(sc, "tsm")
+        # untuned gains (M_bar = 0.05 on every joint, a cold start under gravity): that it
+        # tracks is the point here, not how well (tuning is the paper's Section 4.4)
+        assert np.all(np.isfinite(res.q)) and res.rms().max() < 0.05  # rad
+
+
+def test_a_bad_lock_in_a_scenario_names_the_key(tmp_path):
+    path = tmp_path / "p.toml"
+    path.write_text(SCENARIO.format(urdf="panda", friction="", q="0").replace(
+        'urdf = "panda"', 'urdf = "panda"\nlock = ["no_such_joint"]'))
+    with pytest.raises(ScenarioError, match="robot.lock: .*no movable joint 'no_such_joint'"):
+        load_scenario(path)
+
+
+def test_user_urdf_copied_elsewhere_loads_by_path(tmp_path):
+    src = erd_arms()["ur5"]
+    dst = tmp_path / "copy" / "my_ur5.urdf"
+    dst.parent.mkdir()
+    shutil.copy(src, dst)  # no meshes beside it
+    assert load_robot(dst).n == 6
