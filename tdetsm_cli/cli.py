@@ -51,7 +51,7 @@ def _overrides(**options) -> tuple[dict, dict]:
     keys = {"gamma": ("control.gamma", "--gamma"), "beta": ("control.beta", "--beta"),
             "m_bar": ("control.m_bar", "--m-bar"), "duration": ("run.duration", "--duration"),
             "seed": ("run.seed", "--seed"), "plant_step": ("plant.step", "--plant-step"),
-            "payload": ("robot.payload", "--payload")}
+            "payload": ("robot.payload", "--payload"), "robot": ("robot.urdf", "--robot")}
     values, origin = {}, {}
     for opt, value in options.items():
         if value is not None:
@@ -72,6 +72,8 @@ def scenario_options(f):
         click.option("--plant-step", "plant_step", type=float, help="Plant integration step, s; must divide L."),
         click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only; "
                       "0 to the robot's robot.payload_max). compare adds it as one more row."),
+        click.option("--robot", help="Robot: a name from `tdetsm robots` or a .urdf path "
+                      "(sets robot.urdf; e.g. tdetsm run track --robot panda)."),
         click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else."),
     ]):
         f = decorator(f)
@@ -281,6 +283,49 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
         click.echo(f"figure: {plot_file}")
 
 
+@cli.command("tune")
+@click.argument("target")
+@click.option("--robot", help="With a scenario TARGET: its robot (a name from `tdetsm robots` or a .urdf).")
+@click.option("--wn", type=float, default=10.0, show_default=True, help="Natural frequency of the target error dynamics, rad/s.")
+@click.option("--zeta", type=float, default=1.0, show_default=True, help="Damping ratio of the target error dynamics.")
+@click.option("--write", "write_file", type=click.Path(dir_okay=False),
+              help="Save a scenario with the tuned gains (it extends the tuned one).")
+@WORKERS
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
+    """Tune the gains by the paper's guideline (Sec. 4.4), without the model.
+
+    TARGET is a scenario, or a robot name (then the `track` scenario on that robot).
+    K_P = wn^2, K_D = 2 zeta wn; M_bar per joint doubled from 1e-3 until the torque turns
+    noisy, one step back; then beta and gamma by a grid search on the RMS error.
+
+    Example: tdetsm tune ur5 --write ur5-track.toml
+    """
+    from . import tune as tuning
+    from .robots import ERD_ARMS
+    values, origin = {}, {}
+    scenario = target
+    if target in known_robots() or target in ERD_ARMS or target.endswith(".urdf"):
+        scenario, robot = "track", target
+    if robot:
+        values["robot.urdf"], origin["robot.urdf"] = robot, "--robot"
+    if write_file and Path(write_file).suffix != ".toml":
+        raise UserInputError(f"--write {write_file}: a scenario file ends in .toml")
+    with _busy(as_json, f"tuning {target} ..."):
+        rep = tuning.tune(scenario, values, origin, wn=wn, zeta=zeta,
+                          threads=workers or studies.default_workers())
+    if write_file:
+        Path(write_file).write_text(tuning.scenario_text(rep))
+        rep["written"] = write_file
+    if as_json:
+        click.echo(json.dumps(rep))
+        return
+    report.print_tune(rep, Console())
+    click.echo(tuning.toml_snippet(rep))
+    if write_file:
+        click.echo(f"saved: {write_file}")
+
+
 @cli.command()
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
 @click.option("--kind", type=click.Choice(["tracking", "error", "torque", "tde", "sweep", "batch"]),
@@ -307,10 +352,11 @@ def plot(paths, kind, param, output):
 @click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm", show_default=True)
 @click.option("--duration", type=float, help="Trajectory time to simulate, s.")
 @click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only).")
+@click.option("--robot", help="Robot: a name from `tdetsm robots` or a .urdf path (sets robot.urdf).")
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
-def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duration, payload, workers,
-          as_json):
+def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duration, payload, robot,
+          workers, as_json):
     """One run per value of gamma, beta or an M_bar scale: RMS per column against the value.
 
     gamma = 0 is the sliding-mode law (33), gamma = 1 Jin's law (32).
@@ -322,7 +368,7 @@ def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duratio
         raise click.UsageError("give exactly one of --gamma, --beta, --m-bar")
     param, text = given[0]
     values = studies.parse_values(text, f"--{param}")
-    over, origin = _overrides(duration=duration, payload=payload)
+    over, origin = _overrides(duration=duration, payload=payload, robot=robot)
     with _busy(as_json, f"sweeping {param} over {len(values)} values ..."):
         rep = studies.sweep(scenario, param, values, over, origin, controller=controller,
                             workers=workers)

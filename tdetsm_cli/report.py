@@ -271,3 +271,24 @@ def print_summary(rep: dict, console: Console) -> None:
                          else f"{st['mean']:.4g} ±{st['std']:.1g}")
         table.add_row(*cells)
     console.print(table)
+
+
+def print_tune(rep: dict, console: Console) -> None:
+    """``tune``: the gains per joint and the RMS they give, against Hsia's law."""
+    scale, unit = (180e3 / 3.141592653589793, "1e-3 deg") if rep["unit"] == "rad" else (1e3, "mm")
+    table = Table(title=f"{rep['scenario']} on {rep['robot']}: gains by the guideline (Sec. 4.4)",
+                  caption=f"K_P = wn^2 = {rep['k_p']:g}, K_D = 2 zeta wn = {rep['k_d']:g}, "
+                          f"beta = {rep['beta']:g}, gamma = {rep['gamma']:g}; M_bar doubled "
+                          f"from 1e-3 until the torque's sampling-rate content passed "
+                          f"{100 * rep['noisy_fraction']:g} % of the effort limit, one step back. "
+                          + ("" if rep["tsm_helped"] else "No beta, gamma of the grid improved on "
+                             "Hsia's law: beta = 0. ") +
+                          f"RMS in {unit}, Hsia's law with the same M_bar, K_P, K_D.",
+                  caption_justify="left")
+    for name in ("joint", "M_bar", "RMS Hsia", "RMS proposed"):
+        table.add_column(name, justify="left" if name == "joint" else "right")
+    cols = rep["columns"]
+    for i, j in enumerate(rep["joints"]):
+        rms = (f"{rep['rms_hsia'][i] * scale:.4g}", f"{rep['rms_tsm'][i] * scale:.4g}") if cols == rep["joints"] else ("", "")
+        table.add_row(j, f"{rep['m_bar'][i]:.4g}", *rms)
+    console.print(table)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from .controllers import CONTROLLERS, Gains
 from .disturbance import Constant, Disturbance, Sine, Spring
@@ -359,8 +360,9 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     # control (first: the period is needed to check the plant step)
     ct = _Table(file, "control", top.get("control"), origin, n)
     period = ct.number("period", lo=0.0, lo_open=True)
+    _use_tuned(ct, path, name, robot)
     gains = Gains(
-        m_bar=ct.vector("m_bar", lo=0.0, lo_open=True),
+        m_bar=_effort_vector(ct, "m_bar", _MISSING, robot, lo=0.0, lo_open=True),
         k_p=ct.vector("k_p", lo=0.0),
         k_d=ct.vector("k_d", lo=0.0),
         beta=ct.vector("beta", 0.0, lo=0.0),
@@ -391,12 +393,12 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
 
     # friction: by default the URDF's <dynamics friction damping> (zero where it has none)
     ft = _Table(file, "friction", top.get("friction", {}), origin, n)
-    coulomb = _friction_vector(ft, "coulomb", robot.friction, robot.friction, robot)
-    static = _friction_vector(ft, "static", coulomb, robot.friction, robot)
+    coulomb = _effort_vector(ft, "coulomb", robot.friction, robot, robot.friction, lo=0.0)
+    static = _effort_vector(ft, "static", coulomb, robot, robot.friction, lo=0.0)
     if np.any(static < coulomb):
         raise ft.fail("static", f"must be >= friction.coulomb (breakaway >= sliding), got {static.tolist()}")
     friction = JointFriction(
-        viscous=_friction_vector(ft, "viscous", robot.damping, robot.damping, robot),
+        viscous=_effort_vector(ft, "viscous", robot.damping, robot, robot.damping, lo=0.0),
         coulomb=coulomb,
         static=static,
         stribeck_velocity=ft.vector("stribeck_velocity", 0.01, lo=0.0, lo_open=True),
@@ -446,12 +448,14 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
 
     # trajectory
     tt = _Table(file, "trajectory", top.get("trajectory"), origin, n)
-    kind = tt.string("kind", choices=["decaying_sine", "quintic", "circle", "lu"])
+    kind = tt.string("kind", choices=["decaying_sine", "quintic", "circle", "lu", "moves"])
     traj_end = math.inf
     if kind == "decaying_sine":
         trajectory = DecayingSine(amplitude=tt.vector("amplitude"), period=tt.number("period", lo=0.0, lo_open=True))
     elif kind == "quintic":
         trajectory, traj_end = _quintic(tt, n)
+    elif kind == "moves":
+        trajectory, traj_end = _moves(tt, model_robot, period)
     elif kind == "circle":
         if n != 2:
             raise tt.fail("kind", f"a circle needs a 2-joint planar arm, {robot.name} has {n} joints")
@@ -523,10 +527,34 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     )
 
 
-def _friction_vector(ft: _Table, key: str, default: np.ndarray, urdf: np.ndarray, robot) -> np.ndarray:
-    """A friction level: N m (N m s/rad for viscous) per joint, or ``{ effort = f }``: f times
-    each joint's effort limit where the URDF's <dynamics> gives no value, the URDF's value where
-    it does."""
+TUNED_KEYS = ("m_bar", "beta", "gamma")
+
+
+def _use_tuned(ct: _Table, path: Path, name: str, robot: Robot) -> None:
+    """``m_bar`` (``beta``, ``gamma``) = "tuned": the values ``tdetsm tune`` found for this
+    robot, from gains/NAME.toml beside the scenario file or among the shipped scenarios."""
+    wanted = [k for k in TUNED_KEYS if ct.table.get(k) == "tuned"]
+    if not wanted:
+        return
+    candidates = [path.parent / "gains" / f"{name}.toml", data_dir("scenarios") / "gains" / f"{name}.toml"]
+    table = next((_read_toml(c) for c in candidates if c.is_file()), None)
+    entry = (table or {}).get(robot.name)
+    if not isinstance(entry, dict):
+        raise ct.fail(wanted[0], f"\"tuned\": no tuned gains for robot {robot.name!r} in "
+                      f"gains/{name}.toml: run `tdetsm tune {name} --robot {robot.urdf}` and give "
+                      "its values, or write numbers here")
+    tuned = dict(ct.table)
+    for k in wanted:
+        if k not in entry:
+            raise ct.fail(k, f"\"tuned\": gains/{name}.toml has no {k} for {robot.name!r}")
+        tuned[k] = entry[k]
+    ct.table = tuned
+
+
+def _effort_vector(ft: _Table, key: str, default, robot, urdf=None, **limits) -> np.ndarray:
+    """A per-joint value, or ``{ effort = f }``: f times each joint's effort limit (for a
+    friction level: where the URDF's <dynamics> gives no value; the URDF's value where it
+    does)."""
     value = ft.table.get(key)
     if isinstance(value, dict):
         ft.used.add(key)
@@ -537,8 +565,11 @@ def _friction_vector(ft: _Table, key: str, default: np.ndarray, urdf: np.ndarray
         limit = robot.effort_limit
         if not np.all(np.isfinite(limit) & (limit > 0)):
             raise ft.fail(key, "{ effort = F } needs every joint's effort limit in the URDF")
-        return np.where(urdf > 0.0, urdf, float(f) * limit)
-    return ft.vector(key, default, lo=0.0)
+        scaled = float(f) * limit
+        out = scaled if urdf is None else np.where(urdf > 0.0, urdf, scaled)
+        _check_range(ft, key, out, limits.get("lo"), None, limits.get("lo_open", False), value)
+        return out
+    return ft.vector(key, default, **limits)
 
 
 def _fixed_vector(t: _Table, key: str, size: int) -> np.ndarray:
@@ -593,6 +624,57 @@ def _quintic(tt: _Table, n: int) -> tuple[QuinticSegments, float]:
         raise tt.fail(key, f"must be {n} lists (one per joint) of {len(times)} knot positions")
     positions = np.array(rows, dtype=float).T * scale  # (m, n)
     return QuinticSegments(times=times, positions=positions), float(times[-1])
+
+
+def _moves(tt: _Table, robot: Robot, period: float) -> tuple[QuinticSegments, float]:
+    """Rest-to-rest quintic moves of every joint between seeded random points inside its
+    limits, each move as slow as its most limited joint needs:
+
+        T = max_i max( 1.875 |dq_i| / (speed v_i),  sqrt(5.774 |dq_i| M_ii / (accel tau_i)) )
+
+    1.875 and 10/sqrt(3) = 5.774 are the peak speed and acceleration of the quintic per unit
+    move and time; v_i, tau_i are the URDF's velocity and effort limits and M_ii the larger
+    diagonal inertia of the move's two ends (the trajectory is planned with the model; the
+    controller never sees it).  Points keep ``margin`` of each joint's range clear of its
+    limits (a range is taken no wider than [-pi, pi]); the first point is the middle."""
+    moves = tt.integer("moves", 3, lo=1)
+    rest = tt.number("rest", 0.5, lo=0.0)
+    margin = tt.number("margin", 0.2, lo=0.0, hi=0.49)
+    speed = tt.number("speed", 0.3, lo=0.0, lo_open=True, hi=1.0)
+    accel = tt.number("accel", 0.3, lo=0.0, lo_open=True, hi=1.0)
+    seed = tt.integer("seed", 1, lo=0)
+    shortest = tt.number("shortest", 0.5, lo=0.0, lo_open=True)
+    lo = np.maximum(robot.lower, -math.pi)
+    hi = np.minimum(robot.upper, math.pi)
+    width = hi - lo
+    lo, hi = lo + margin * width, hi - margin * width
+    rng = np.random.default_rng(seed)
+    points = [0.5 * (lo + hi)] + [rng.uniform(lo, hi) for _ in range(moves)]
+    v_lim = np.where(robot.velocity_limit > 0, robot.velocity_limit, np.inf)
+    tau_lim = np.where(robot.effort_limit > 0, robot.effort_limit, np.inf)
+    data = robot.model.createData()
+
+    def inertia(q):
+        return np.diag(pin.crba(robot.model, data, q)).copy()
+
+    def up(x):  # a whole number of control periods
+        return math.ceil(x / period - 1e-9) * period
+
+    times, knots = [0.0], [points[0]]
+    if rest > 0:
+        times.append(up(rest))
+        knots.append(points[0])
+    for a, b in zip(points[:-1], points[1:]):
+        dq = np.abs(b - a)
+        m = np.maximum(inertia(a), inertia(b))
+        T = max(shortest, float(np.max(1.875 * dq / (speed * v_lim))),
+                float(np.max(np.sqrt(10.0 / math.sqrt(3.0) * dq * m / (accel * tau_lim)))))
+        times.append(times[-1] + up(T))
+        knots.append(b)
+        if rest > 0:
+            times.append(times[-1] + up(rest))
+            knots.append(b)
+    return QuinticSegments(times=np.array(times), positions=np.array(knots)), float(times[-1])
 
 
 def _check_paper(pt: _Table, ncol: int) -> None:

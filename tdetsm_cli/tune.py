@@ -1,0 +1,172 @@
+"""The paper's design guideline (Section 4.4) as a procedure that never looks at the model.
+
+1. K_P = wn^2, K_D = 2 zeta wn (the target error dynamics).
+2. L is the scenario's sampling period.
+3. M_bar, "increased from small positive values": all joints' M_bar double together from
+   M_START; when the closed loop turns noisy, the noisiest joint (by its own torque) keeps its
+   last quiet value and stops rising, and the others go on, until every joint has stopped.
+   (Raising one joint while the others stay at M_START fails on heavy arms: at M_START the
+   rest of the arm cannot hold itself up, and the trial means nothing.)
+4. beta and gamma: a grid search of the proposed control on the RMS error, each joint's RMS
+   divided by Hsia's law's with the same M_bar, K_P, K_D (so every joint counts alike).  Where
+   no pair of the grid is quiet, converging and better than Hsia's law, beta = 0 (Hsia's law)
+   is what the guideline gives, and the report says so (``tsm_helped``).
+
+"Noisy" is measured on the controller's own torque: its content at the sampling rate,
+rms(tau_k - 2 tau_{k-1} + tau_{k-2}) / 4, above NOISY of the joint's effort limit.  A smooth
+torque's second difference is (omega L)^2, about 1e-4, of its size; quantization noise through
+the TDE adds M_bar r / L^2 per count; when M_bar passes the joint's stability limit the torque
+jumps at the sampling rate by tens of per cent of the limit (UR5, wrist 3: 0.01 % at
+M_bar = 0.016, 3.5 % at 0.032).  Tuning runs use the whole trajectory (the inertia, hence the
+largest stable M_bar, changes with the pose) with the divergence stop lifted (a slow loop at a
+small M_bar must not end the search).  Only the torque, the errors of the measured runs and the actuators' effort limits
+are used: no inertia, no model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .batch import simulate_batch
+from .errors import SimulationDiverged, UserInputError
+from .scenarios import load_scenario
+
+M_START = 1e-3  # kg m^2 (kg for a prismatic joint): the small positive start
+DOUBLINGS = 14  # M_START x 2^14 = 16.4 kg m^2 at most
+NOISY = 0.01  # of the effort limit: the torque's sampling-rate content that counts as noisy
+GAMMAS = (0.2, 0.4, 0.6, 0.8)
+BETAS = (2.5, 5.0, 10.0, 20.0, 40.0)
+
+
+def jitter(result) -> np.ndarray:
+    """rms(tau_k - 2 tau_{k-1} + tau_{k-2}) / 4 per joint over the trajectory, N m."""
+    tau = result.tau[result.window()]
+    return np.sqrt(np.mean(np.diff(tau, 2, axis=0) ** 2, axis=0)) / 4.0
+
+
+def _noise(result, limit: np.ndarray) -> np.ndarray:
+    """Jitter as a fraction of the effort limit (1 for a run that diverged)."""
+    if isinstance(result, SimulationDiverged):
+        return np.ones_like(limit)
+    return jitter(result) / limit
+
+
+def tune(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
+         wn: float = 10.0, zeta: float = 1.0, threads: int = 2) -> dict:
+    """Gains for a scenario by the guideline (module docstring); plain dicts, SI units."""
+    if not (wn > 0 and zeta > 0):
+        raise UserInputError(f"--wn {wn:g} --zeta {zeta:g}: both must be > 0")
+    over = dict(overrides or {})
+    # the gains under test replace the scenario's (which may be "tuned": this robot's old ones)
+    over.update({"control.k_p": wn * wn, "control.k_d": 2.0 * zeta * wn,
+                 "control.m_bar": M_START, "control.beta": 0.0, "control.gamma": 1.0})
+    base = load_scenario(scenario, over, origin)
+    n = base.n
+    limit = np.where(np.isfinite(base.torque_limit), base.torque_limit, base.robot.effort_limit)
+    if not np.all(np.isfinite(limit) & (limit > 0)):
+        raise UserInputError(f"{base.path}: tuning needs every joint's effort or torque limit "
+                             "(it measures noise against it)")
+    short = dict(over, **{"report.divergence_error": 1e6})
+
+    def runs(m_bars, controller="hsia", extra=None, full=False):
+        cases = []
+        for m in m_bars:
+            o = dict(over if full else short, **{"control.m_bar": [float(x) for x in m]})
+            o.update(extra or {})
+            cases.append((load_scenario(scenario, o), controller, None))
+        return simulate_batch(cases, threads=threads)
+
+    # 3. M_bar: all joints double together from M_START; when the loop turns noisy, the
+    # noisiest joint (by its own torque) keeps its last quiet value and stops rising
+    m_bar = np.full(n, M_START)
+    frozen = np.zeros(n, dtype=bool)
+    cap = M_START * 2.0 ** DOUBLINGS
+    steps = []
+    for _ in range(DOUBLINGS + n):
+        if frozen.all():
+            break
+        trial = np.where(frozen, m_bar, 2.0 * m_bar)
+        (out,) = runs([trial])
+        noise = _noise(out, limit)
+        quiet = not isinstance(out, SimulationDiverged) and not np.any(noise > NOISY)
+        steps.append({"m_bar": trial.tolist(), "noise": noise.tolist(), "quiet": quiet})
+        if quiet:
+            m_bar = trial
+            frozen |= m_bar >= cap
+            continue
+        if isinstance(out, SimulationDiverged) and out.joint is not None and not frozen[out.joint]:
+            worst = out.joint
+        else:
+            worst = int(np.argmax(np.where(frozen, -np.inf, noise)))
+        frozen[worst] = True
+    # 4. beta and gamma: the proposed control on the whole trajectory
+    (hsia,) = runs([m_bar], full=True)
+    if isinstance(hsia, SimulationDiverged):
+        raise UserInputError(f"{base.path}: Hsia's law diverges at the tuned M_bar: {hsia}")
+    ref = hsia.rms()
+    grid = [(g, b) for g in GAMMAS for b in BETAS]
+    outs = []
+    for g, b in grid:
+        outs.extend(runs([m_bar], "tsm", {"control.gamma": g, "control.beta": b}, full=True))
+    scores = []
+    for (g, b), out in zip(grid, outs):
+        if isinstance(out, SimulationDiverged) or np.any(jitter(out) / limit > NOISY):
+            scores.append(math.inf)
+        else:
+            scores.append(float(np.mean(out.rms() / np.maximum(ref, 1e-300))))
+    best = int(np.argmin(scores))
+    helped = math.isfinite(scores[best]) and scores[best] < 1.0
+    if helped:
+        gamma, beta = grid[best]
+        tsm = outs[best]
+    else:  # no pair of the grid is quiet, converging and better than no TSM term at all
+        gamma, beta, tsm = 1.0, 0.0, hsia
+    return {
+        "scenario": base.name, "robot": base.robot.name, "joints": list(base.robot.joint_names),
+        "wn": wn, "zeta": zeta, "k_p": wn * wn, "k_d": 2.0 * zeta * wn,
+        "m_bar": m_bar.tolist(), "beta": beta, "gamma": gamma, "period": base.gains.period,
+        "tsm_helped": helped,
+        "noisy_fraction": NOISY, "m_bar_steps": steps,
+        "grid": [{"gamma": g, "beta": b, "score": s} for (g, b), s in zip(grid, scores)],
+        "rms_hsia": ref.tolist(), "rms_tsm": tsm.rms().tolist(), "unit": "rad" if
+        base.output.space == "joint" else "m", "columns": list(base.output.columns),
+        "scenario_file": str(base.path), "overrides": dict(overrides or {}),
+    }
+
+
+def toml_snippet(rep: dict) -> str:
+    """The tuned gains as a [control] table a scenario can paste."""
+    m = ", ".join(f"{x:.6g}" for x in rep["m_bar"])
+    return (f"[control]  # tdetsm tune: wn = {rep['wn']:g}, zeta = {rep['zeta']:g}\n"
+            f"m_bar = [{m}]\nk_p = {rep['k_p']:.6g}\nk_d = {rep['k_d']:.6g}\n"
+            f"beta = {rep['beta']:g}\ngamma = {rep['gamma']:g}\n")
+
+
+def scenario_text(rep: dict) -> str:
+    """A scenario file: the tuned one, extended with the tuned gains."""
+    lines = [f"# Made by `tdetsm tune`: the scenario {rep['scenario_file']}",
+             f"# with the gains of the guideline (Section 4.4) for {rep['robot']}.",
+             f'extends = "{rep["scenario_file"]}"', f'name = "{rep["scenario"]}-{rep["robot"]}-tuned"', ""]
+    robot_over = {k.split(".", 1)[1]: v for k, v in rep["overrides"].items() if k.startswith("robot.")}
+    if robot_over:
+        lines.append("[robot]")
+        for k, v in robot_over.items():
+            lines.append(f"{k} = {_toml_value(v)}")
+        lines.append("")
+    lines.append(toml_snippet(rep))
+    return "\n".join(lines)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+

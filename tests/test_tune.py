@@ -1,0 +1,110 @@
+"""The paper's design guideline as `tdetsm tune` (Section 4.4), and `track` on every robot."""
+
+import ast
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli.robots import known_robots
+from tdetsm_cli.simulation import SimulationResult
+from tdetsm_cli import tune as tuning
+
+from test_cli import tdetsm
+
+PANDA = {"robot.urdf": "panda", "robot.lock": ["panda_finger_joint1", "panda_finger_joint2"]}
+
+
+@pytest.fixture(scope="module")
+def tuned():
+    return {"puma": tuning.tune("puma"), "ur5": tuning.tune("track", {"robot.urdf": "ur5"}),
+            "panda": tuning.tune("track", PANDA)}
+
+
+def test_tuning_never_looks_at_the_model():
+    """The boundary: the tuner imports no dynamics library and reads no inertia; it sees the
+    runs' torques and errors and the actuators' effort limits only."""
+    tree = ast.parse(Path(tuning.__file__).read_text())
+    imported = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    imported |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    assert "pinocchio" not in imported
+    attrs = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+    assert not attrs & {"model", "inertias", "crba", "mass_matrix", "armature"}
+
+
+def test_jitter_is_the_torque_content_at_the_sampling_rate():
+    t = np.arange(2000) * 1e-3
+    smooth = SimulationResult.__new__(SimulationResult)
+    smooth.t, smooth.tau = t, np.sin(2 * np.pi * t)[:, None]
+    assert tuning.jitter(smooth)[0] < 1e-4  # (omega L)^2 / 4 of the amplitude
+    chatter = SimulationResult.__new__(SimulationResult)
+    chatter.t, chatter.tau = t, 0.3 * (-1.0) ** np.arange(2000)[:, None]
+    assert tuning.jitter(chatter)[0] == pytest.approx(0.3)  # a Nyquist oscillation: its amplitude
+
+
+def test_puma_tuned_gains_are_of_the_order_of_the_papers(tuned):
+    rep = tuned["puma"]
+    paper_m_bar = np.array([0.764, 0.560, 0.229])  # scenarios/puma.toml (the paper's)
+    ratio = np.array(rep["m_bar"]) / paper_m_bar
+    assert np.all((ratio > 0.1) & (ratio < 10))
+    paper_rms = simulate(load_scenario("puma"), "tsm").rms()
+    ratio = np.array(rep["rms_tsm"]) / paper_rms
+    assert np.all((ratio > 0.2) & (ratio < 5)), ratio
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_tuned_proposed_control_beats_hsia_with_the_same_gains(tuned, robot):
+    rep = tuned[robot]
+    assert np.all(np.array(rep["rms_tsm"]) < np.array(rep["rms_hsia"]))
+    assert rep["k_p"] == 100.0 and rep["k_d"] == 20.0  # wn = 10, zeta = 1
+
+
+def test_tune_command_prints_gains_and_writes_a_scenario(tmp_path):
+    out = tdetsm("tune", "puma", "--wn", "12", "--zeta", "0.9", "--write", str(tmp_path / "p.toml"),
+                 "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    rep = json.loads(out.stdout)
+    assert rep["k_p"] == pytest.approx(144.0) and rep["k_d"] == pytest.approx(21.6)
+    sc = load_scenario(tmp_path / "p.toml")
+    np.testing.assert_allclose(sc.gains.m_bar, rep["m_bar"], rtol=1e-5)
+    assert sc.gains.beta[0] == rep["beta"] and sc.gains.gamma[0] == rep["gamma"]
+    np.testing.assert_allclose(simulate(sc, "tsm").rms(), rep["rms_tsm"], rtol=1e-4)
+    text = tdetsm("tune", "puma", cwd=tmp_path).stdout
+    assert "[control]" in text and "m_bar = [" in text
+    bad = tdetsm("tune", "puma", "--wn", "-1", cwd=tmp_path)
+    assert bad.returncode == 2 and "--wn" in bad.stderr
+
+
+GAINS = Path(__file__).parent.parent / "scenarios" / "gains" / "track.toml"
+TUNED = sorted(tomllib.loads(GAINS.read_text()))
+
+
+def test_every_robot_is_tuned_or_says_why_not():
+    """The gains table covers every robot `tdetsm robots` lists: an entry, or a comment
+    with the reason its tuning failed (benchmarks/tune_all.py writes both)."""
+    text = GAINS.read_text()
+    for robot in known_robots():
+        assert robot in TUNED or f"# {robot}: not tuned:" in text, robot
+
+
+@pytest.mark.parametrize("robot", TUNED)
+def test_one_second_of_track_on_every_tuned_robot(robot):
+    """Every tuned robot runs a second of `track` (after its 0.5 s hold) with the proposed
+    control and its gains from scenarios/gains/track.toml, without diverging."""
+    sc = load_scenario("track", {"robot.urdf": robot, "run.duration": 1.0})
+    res = simulate(sc, "tsm")
+    assert np.all(np.isfinite(res.q)) and np.abs(res.e).max() < sc.divergence_error
+
+
+def test_a_robot_without_tuned_gains_is_told_to_tune(tmp_path):
+    from test_robots import JOINT, LINK, _urdf
+    path = tmp_path / "arm.urdf"
+    path.write_text(_urdf(LINK.format(m=1.0, i=0.01) + JOINT.format(t="revolute")))
+    out = tdetsm("run", "track", "--robot", str(path), cwd=tmp_path)
+    assert out.returncode == 2 and "control.m_bar" in out.stderr and "tdetsm tune" in out.stderr
+    # and tuning it works from the generic scenario: the start gains stand in for "tuned"
+    rep = tuning.tune("track", {"robot.urdf": str(path)})
+    assert len(rep["m_bar"]) == 1 and rep["m_bar"][0] >= tuning.M_START
