@@ -5,6 +5,7 @@
 3. M_bar, "increased from small positive values": all joints' M_bar double together from
    M_START; when the closed loop turns noisy, the noisiest joint (by its own torque) keeps its
    last quiet value and stops rising, and the others go on, until every joint has stopped.
+   A joint already noisy at M_START (a light wrist) is halved first until the start is quiet.
    (Raising one joint while the others stay at M_START fails on heavy arms: at M_START the
    rest of the arm cannot hold itself up, and the trial means nothing.)
 4. beta and gamma: a grid search of the proposed control on the RMS error, each joint's RMS
@@ -35,6 +36,7 @@ from .scenarios import load_scenario
 
 M_START = 1e-3  # kg m^2 (kg for a prismatic joint): the small positive start
 DOUBLINGS = 14  # M_START x 2^14 = 16.4 kg m^2 at most
+HALVINGS = 8  # M_START / 2^8 = 3.9e-6 at least, for a light joint already noisy at M_START
 NOISY = 0.01  # of the effort limit: the torque's sampling-rate content that counts as noisy
 GAMMAS = (0.2, 0.4, 0.6, 0.8)
 BETAS = (2.5, 5.0, 10.0, 20.0, 40.0)
@@ -84,6 +86,20 @@ def tune(scenario: str, overrides: dict | None = None, origin: dict | None = Non
     frozen = np.zeros(n, dtype=bool)
     cap = M_START * 2.0 ** DOUBLINGS
     steps = []
+    # a light joint may be noisy at M_START already: halve the noisiest until the start is
+    # quiet (such a joint then stays at its quiet value)
+    for _ in range(n * HALVINGS):
+        (out,) = runs([m_bar])
+        noise = _noise(out, limit)
+        quiet = not isinstance(out, SimulationDiverged) and not np.any(noise > NOISY)
+        steps.append({"m_bar": m_bar.tolist(), "noise": noise.tolist(), "quiet": quiet})
+        if quiet:
+            break
+        worst = int(np.argmax(noise))
+        if m_bar[worst] <= M_START / 2.0 ** HALVINGS:
+            break
+        m_bar[worst] /= 2.0
+        frozen[worst] = True
     for _ in range(DOUBLINGS + n):
         if frozen.all():
             break
