@@ -70,12 +70,12 @@ def tune(scenario: str, overrides: dict | None = None, origin: dict | None = Non
     if not np.all(np.isfinite(limit) & (limit > 0)):
         raise UserInputError(f"{base.path}: tuning needs every joint's effort or torque limit "
                              "(it measures noise against it)")
-    short = dict(over, **{"report.divergence_error": 1e6})
+    searching = dict(over, **{"report.divergence_error": 1e6})  # no divergence stop
 
     def runs(m_bars, controller="hsia", extra=None, full=False):
         cases = []
         for m in m_bars:
-            o = dict(over if full else short, **{"control.m_bar": [float(x) for x in m]})
+            o = dict(over if full else searching, **{"control.m_bar": [float(x) for x in m]})
             o.update(extra or {})
             cases.append((load_scenario(scenario, o), controller, None))
         return simulate_batch(cases, threads=threads)
