@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli import compiled, load_scenario, simulate
 from tdetsm_cli.robots import known_robots
 from tdetsm_cli.simulation import SimulationResult
 from tdetsm_cli import tune as tuning
@@ -16,6 +16,9 @@ from tdetsm_cli import tune as tuning
 from test_cli import tdetsm
 
 PANDA = {"robot.urdf": "panda", "robot.lock": ["panda_finger_joint1", "panda_finger_joint2"]}
+# a tuning is some 40 runs per robot: minutes with the compiled core, an hour without it
+needs_core = pytest.mark.skipif(compiled.library() is None,
+                                reason="tuning runs need the compiled core (too slow in Python)")
 
 
 @pytest.fixture(scope="module")
@@ -45,6 +48,7 @@ def test_jitter_is_the_torque_content_at_the_sampling_rate():
     assert tuning.jitter(chatter)[0] == pytest.approx(0.3)  # a Nyquist oscillation: its amplitude
 
 
+@needs_core
 def test_puma_tuned_gains_are_of_the_order_of_the_papers(tuned):
     rep = tuned["puma"]
     paper_m_bar = np.array([0.764, 0.560, 0.229])  # scenarios/puma.toml (the paper's)
@@ -55,6 +59,7 @@ def test_puma_tuned_gains_are_of_the_order_of_the_papers(tuned):
     assert np.all((ratio > 0.2) & (ratio < 5)), ratio
 
 
+@needs_core
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
 def test_tuned_proposed_control_beats_hsia_with_the_same_gains(tuned, robot):
     rep = tuned[robot]
@@ -62,6 +67,7 @@ def test_tuned_proposed_control_beats_hsia_with_the_same_gains(tuned, robot):
     assert rep["k_p"] == 100.0 and rep["k_d"] == 20.0  # wn = 10, zeta = 1
 
 
+@needs_core
 def test_tune_command_prints_gains_and_writes_a_scenario(tmp_path):
     out = tdetsm("tune", "puma", "--wn", "12", "--zeta", "0.9", "--write", str(tmp_path / "p.toml"),
                  "--json", cwd=tmp_path)
@@ -99,6 +105,7 @@ def test_one_second_of_track_on_every_tuned_robot(robot):
     assert np.all(np.isfinite(res.q)) and np.abs(res.e).max() < sc.divergence_error
 
 
+@needs_core
 def test_a_robot_without_tuned_gains_is_told_to_tune(tmp_path):
     from test_robots import JOINT, LINK, _urdf
     path = tmp_path / "arm.urdf"
