@@ -76,6 +76,9 @@ class Batch:
     params: list[str]  # parameter columns, in the file's order
     save_series: bool
     digest: str  # of the expanded run list: a results folder belongs to one batch
+    # what the runs report, one (error space, error columns, joint names) per distinct kind,
+    # read off every run's validated scenario (a grid over robot.urdf changes them)
+    outputs: tuple = ()
 
 
 def _fail(file, key: str, msg: str) -> UserInputError:
@@ -248,17 +251,20 @@ def load_batch(path: str | Path) -> Batch:
                     run_id = hashlib.sha1(ident.encode()).hexdigest()[:12]
                     runs.append(Run(run_id, s, paths[s], controller, seed, params, over))
     # every run's scenario must load (a grid value out of range names its run)
-    checked = set()
+    checked: dict[str, object] = {}
+    outputs: dict[tuple, None] = {}
     for r in runs:
         key = json.dumps([r.path, sorted(r.overrides.items())], sort_keys=True)
         if key not in checked:
-            checked.add(key)
-            _loaded(file, r.path, r.overrides, f"run {r.run_id} ({describe(r)})")
-        if r.controller == "tsm-lpf" and load_scenario(r.path, r.overrides).gains.lpf_cutoff is None:
+            checked[key] = _loaded(file, r.path, r.overrides, f"run {r.run_id} ({describe(r)})")
+        sc = checked[key]
+        outputs[(sc.output.space, sc.output.columns, sc.robot.joint_names)] = None
+        if r.controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
             raise _fail(file, "batch.controllers", f"tsm-lpf needs control.lpf_cutoff in {r.scenario}")
     digest = hashlib.sha1("".join(r.run_id for r in runs).encode()).hexdigest()[:16]
     params = list(fixed) + list(grid) + list(random)
-    return Batch(file=file, runs=runs, params=params, save_series=save_series, digest=digest)
+    return Batch(file=file, runs=runs, params=params, save_series=save_series, digest=digest,
+                 outputs=tuple(outputs))
 
 
 def _loaded(file, path: str, overrides: dict, where: str):

@@ -47,7 +47,6 @@ def rk4_step(accel, t, q, v, H, k1):
 
     ``accel(t, q, v)`` returns (a, dry friction torque, tau_d); ``k1`` is its value at the start.
     Returns q, v at t + H and the integrals over the step of the dry friction and of tau_d.
-    Shapes are (n,) for one run or (N, n) for a batch: the same operations either way.
     """
     a1, f1, d1 = k1
     q2, v2 = q + 0.5 * H * v, v + 0.5 * H * a1

@@ -23,25 +23,21 @@ from pathlib import Path
 
 from .batchfile import Batch, Run
 from .errors import SimulationDiverged, UserInputError
-from .scenarios import load_scenario
 
 RESULTS = "results.csv"
 
 
+def _unit(space: str) -> str:
+    return "m" if space == "cartesian" else "rad"
+
+
 def _metric_columns(batch: Batch) -> list[str]:
-    cols, joints = [], []
-    for path in dict.fromkeys(r.path for r in batch.runs):
-        sc = load_scenario(path)
-        unit = "m" if sc.output.space == "cartesian" else "rad"
-        for c in sc.output.columns:
-            for kind in ("rms", "max"):
-                name = f"{kind}_{c}_{unit}"
-                if name not in cols:
-                    cols.append(name)
-        for j in sc.robot.joint_names:
-            if j not in joints:
-                joints.append(j)
-    return cols + [f"tau_rms_{j}_Nm" for j in joints] + [f"saturated_{j}" for j in joints]
+    cols, joints = {}, {}
+    for space, columns, joint_names in batch.outputs:
+        for c in columns:
+            cols.update({f"{kind}_{c}_{_unit(space)}": None for kind in ("rms", "max")})
+        joints.update(dict.fromkeys(joint_names))
+    return list(cols) + [f"tau_rms_{j}_Nm" for j in joints] + [f"saturated_{j}" for j in joints]
 
 
 def header(batch: Batch) -> list[str]:
@@ -69,7 +65,7 @@ def row(run: Run, sc, outcome, wall: float) -> dict:
     if isinstance(outcome, Exception):
         out.update(status="failed", reason=f"{type(outcome).__name__}: {outcome}")
         return out
-    sc_unit = "m" if sc.output.space == "cartesian" else "rad"
+    sc_unit = _unit(sc.output.space)
     out.update(status="finished", reason="", report_unit=sc.unit)
     rms, mx = outcome.rms(), outcome.max_error()
     for i, c in enumerate(outcome.columns):

@@ -208,6 +208,26 @@ def test_a_half_written_row_is_dropped_and_redone(tmp_path):
     assert strip_wall(rows_of(folder)) == strip_wall(list(csv.DictReader(full.splitlines())))
 
 
+def test_a_grid_over_robots_gets_every_robots_columns(tmp_path):
+    """The header comes from every run's scenario, not the file's default robot."""
+    text = """
+[batch]
+scenario = "track"
+controllers = ["tsm"]
+[batch.set]
+duration = 0.3
+hold = 0.1
+[batch.grid]
+"robot.urdf" = ["planar_2dof", "puma3"]
+"""
+    folder = tmp_path / "res"
+    out = tdetsm("batch", str(write(tmp_path, text)), "--out", str(folder), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    two, three = rows_of(folder)
+    assert two["rms_q3_rad"] == "" and float(three["rms_q3_rad"]) > 0
+    assert float(three["tau_rms_q3_Nm"]) > 0
+
+
 def test_failed_runs_are_recorded_and_the_batch_goes_on(tmp_path):
     text = """
 [batch]
