@@ -43,6 +43,23 @@ class Numbers(click.ParamType):
 
 NUMBERS = Numbers()
 
+
+class Step(click.ParamType):
+    """A plant step in s, or "auto"."""
+
+    name = "step"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, float) or value == "auto":
+            return value
+        try:
+            return float(value)
+        except ValueError:
+            self.fail(f"{value!r} is not a number of seconds or auto", param, ctx)
+
+
+STEP = Step()
+
 WORKERS = click.option("--workers", type=click.IntRange(min=1), default=None,
                        help="Workers for the runs: threads of the compiled core, else processes (default: the machine's cores).")
 
@@ -69,7 +86,8 @@ def scenario_options(f):
         click.option("--m-bar", "m_bar", type=NUMBERS, help="Diagonal of M_bar, kg m^2, > 0."),
         click.option("--duration", type=float, help="Trajectory time to simulate, s."),
         click.option("--seed", type=click.IntRange(min=0), help="Sensor-noise seed (default: the scenario's)."),
-        click.option("--plant-step", "plant_step", type=float, help="Plant integration step, s; must divide L."),
+        click.option("--plant-step", "plant_step", type=STEP, help="Plant integration step, s, dividing L; "
+                      "or auto (RK4: resolves the fastest viscous mode; the default)."),
         click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only; "
                       "0 to the robot's robot.payload_max). compare adds it as one more row."),
         click.option("--robot", help="Robot: a name from `tdetsm robots` or a .urdf path "

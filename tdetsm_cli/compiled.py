@@ -147,6 +147,9 @@ def library():
     lib.tdetsm_controller_steps.argtypes = ([ctypes.c_int, ctypes.c_int] + [_d] * 5
                                             + [ctypes.c_double, ctypes.c_double] + [_d] * 7)
     lib.tdetsm_controller_steps.restype = ctypes.c_double
+    lib.tdetsm_friction_solve.argtypes = ([ctypes.c_int] + [_d] * 4 + [ctypes.c_double] + [_d] * 3
+                                          + [ctypes.POINTER(ctypes.c_int), ctypes.c_int] + [_d] * 3)
+    lib.tdetsm_friction_solve.restype = ctypes.c_int
     _lib = lib
     return _lib
 
@@ -293,3 +296,20 @@ def controller_steps(gains, y, q_d, qd_d, qdd_d, tau_applied):
                                            lpf, *[_ptr(a) for a in arrays[5:]], _ptr(tau),
                                            _ptr(terms))
     return tau, terms, per_step
+
+
+def friction_solve(friction, h, v, v_free, M, stuck, fixed=False):
+    """The compiled friction impulse of one step: (v_next, p_dry, p_visc), or None when it
+    found no consistent modes (friction.py's FrictionSolver(friction, h).solve)."""
+    lib = library()
+    n = len(v)
+    arrays = [np.ascontiguousarray(a, dtype=float) for a in
+              (friction.viscous, friction.coulomb, friction.static, friction.stribeck_velocity,
+               v, v_free, M)]
+    st = np.ascontiguousarray(stuck, dtype=np.intc)
+    out = [np.zeros(n) for _ in range(3)]
+    ok = lib.tdetsm_friction_solve(n, *[_ptr(a) for a in arrays[:4]], float(h),
+                                   *[_ptr(a) for a in arrays[4:]],
+                                   st.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), int(fixed),
+                                   *[_ptr(a) for a in out])
+    return tuple(out) if ok else None

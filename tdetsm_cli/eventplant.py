@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg
 
 from .disturbance import Disturbance
 from .friction import FrictionSolver, JointFriction
@@ -40,6 +41,33 @@ DECIDE_STEP = 1e-6  # s, the short step of the mode decision: long enough that t
 # joint can stop in it unless it is at rest already
 LOCATE_ITER = 60  # most evaluations to locate one event to 1e-10 of the step
 FALLBACK_STEPS = 100  # Moreau steps per remaining period in a fallback
+
+
+RK4_LIMIT = 2.785  # RK4 is stable on x' = -r x for h r <= 2.785 (its interval on the real axis)
+AUTO_RATE = 1.0  # plant.step = "auto": h r <= 1, the fastest viscous mode resolved (RK4 keeps
+# 0.375 of it per step against the exact exp(-1) = 0.368)
+MAX_SUBSTEPS = 1000  # per control period, for "auto"
+
+
+def viscous_rate(robot: Robot, viscous: np.ndarray, qs: np.ndarray) -> tuple[float, int]:
+    """The fastest decay of the viscous friction over the poses qs: the largest r with
+    B x = r M(q) x, 1/s, and the joint its mode moves most (-1 without viscous friction).
+
+    RK4 treats B v explicitly: a step h with h r above RK4_LIMIT makes that mode grow by a
+    factor each step instead of decaying; a light wrist with its URDF's damping (xArm7's
+    joint 7: B = 2 N m s/rad, M = 1.4e-4 kg m^2) needs h < 0.2 ms.  The Stribeck drop of the
+    dry friction is left out: its negative slope acts only while a joint passes through
+    |v| ~ v_s, with a bounded impulse (F_s - F_c) h per step, and cannot make a run grow."""
+    if not np.any(viscous > 0):
+        return 0.0, -1
+    data = robot.model.createData()
+    B = np.diag(viscous)
+    rate, joint = 0.0, -1
+    for q in qs:
+        w, x = scipy.linalg.eigh(B, mass_matrix(robot.model, data, q))
+        if w[-1] > rate:
+            rate, joint = float(w[-1]), int(np.argmax(np.abs(x[:, -1])))
+    return rate, joint
 
 
 def rk4_step(accel, t, q, v, H, k1):

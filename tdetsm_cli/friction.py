@@ -22,7 +22,10 @@ is solved exactly by an active-set iteration over the joint modes (stuck, slidin
 warm-started from the previous step's modes: given the modes, the sliding velocities solve
 one small linear system; a sliding joint whose velocity comes out with the wrong sign sticks,
 a stuck joint whose holding impulse exceeds h F_s breaks away.  Should those flips go round in
-a circle, every assignment of modes is tried in a fixed order (3^n small solves, rare).  A stuck joint's velocity is
+a circle, every assignment of modes is tried in a fixed order (3^n small solves, rare).  Should
+none be consistent (the hysteresis F_s > F(v) can make coupled joints' conditions contradict
+each other), each joint's level is fixed whatever its mode, which makes the conditions those of
+a strictly convex problem with exactly one solution, and the search is run again.  A stuck joint's velocity is
 exactly zero, so its position does not move by a single bit.
 """
 
@@ -91,7 +94,8 @@ class FrictionSolver:
         self.hdF = (h * (friction.static - friction.coulomb)).tolist()
         self.inv_vs = (1.0 / friction.stribeck_velocity).tolist()
 
-    def solve(self, v: list, v_free: list, M: list, stuck: list) -> tuple[list, list, list]:
+    def solve(self, v: list, v_free: list, M: list, stuck: list,
+              fixed: bool = False) -> tuple[list, list, list]:
         """One step's friction.
 
         Parameters (plain lists)
@@ -100,6 +104,8 @@ class FrictionSolver:
         v_free : (n,) velocity at the end of the step without friction, rad/s.
         M : (n, n) joint-space inertia M(q), kg m^2; only the upper triangle is read.
         stuck : (n,) bool, joints at rest after the previous step.
+        fixed : skip the search with the hysteresis and solve the convex problem of the
+            fallback (each joint's bound whatever its mode) directly.
 
         Returns
         -------
@@ -120,43 +126,62 @@ class FrictionSolver:
         keeps = [(not stuck[i]) and v[i] != 0.0 for i in rng]
         sgn_v = [1.0 if v[i] > 0.0 else -1.0 for i in rng]
 
-        def attempt(mode):
+        def attempt(mode, fixed):
             """v_next and p for given modes, and the joints whose mode is inconsistent."""
             S = [i for i in rng if mode[i] != 0.0]
             v_next = [0.0] * n
             if S:
-                rhs = [Mvf[i] - mode[i] * (h_slide[i] if (keeps[i] and mode[i] == sgn_v[i])
-                                          else hFs[i]) for i in S]
+                rhs = [Mvf[i] - mode[i] * level(i, mode[i], fixed) for i in S]
                 A = [[Ms[i][j] + (hB[i] if i == j else 0.0) for j in S] for i in S]
                 for i, x in zip(S, _solve_spd(A, rhs)):
                     v_next[i] = x
             p = [_dot(Ms[i], v_next) - Mvf[i] for i in rng]
             bad = [i for i in rng if (v_next[i] * mode[i] <= 0.0 if mode[i] != 0.0
-                                      else abs(p[i]) > hFs[i])]
+                                      else abs(p[i]) > level(i, 0.0, fixed))]
             return v_next, p, bad
 
-        # Modes: 0 stuck, +1 / -1 sliding that way.  Warm start from the last step; then flip
-        # every inconsistent joint (a slider that came out going the wrong way sticks, a
-        # stuck joint that needs more than breakaway slips the way it is pushed).
-        mode = [0.0 if stuck[i] else (1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0))
-                for i in rng]
-        seen = set()
-        for _ in range(ACTIVE_SET_MAX_ITER):
-            v_next, p, bad = attempt(mode)
-            if not bad:
-                return self._impulses(v_next, p)
-            seen.add(tuple(mode))
-            for i in bad:
-                mode[i] = 0.0 if mode[i] != 0.0 else (-1.0 if p[i] > 0.0 else 1.0)
-            if tuple(mode) in seen:
-                break
-        # The flips went round in a circle (seen with ill-conditioned M, n >= 3): try every
-        # assignment of modes, in a fixed order, and take the first consistent one.
-        for modes in itertools.product((0.0, 1.0, -1.0), repeat=n):
-            v_next, p, bad = attempt(list(modes))
-            if not bad:
-                return self._impulses(v_next, p)
-        raise FrictionSolveError("the friction impulse found no consistent stick/slip modes")
+        def level(i, m, fixed):
+            """The dry-friction impulse bound of joint i in mode m (see the module docstring);
+            ``fixed``: the same bound whatever the mode (the convex fallback)."""
+            if keeps[i] and (fixed or m == sgn_v[i]):
+                return h_slide[i]
+            return hFs[i]
+
+        def search(fixed):
+            # Modes: 0 stuck, +1 / -1 sliding that way.  Warm start from the last step; then
+            # flip every inconsistent joint (a slider that came out going the wrong way sticks,
+            # a stuck joint that needs more than its bound slips the way it is pushed).
+            mode = [0.0 if stuck[i] else (1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0))
+                    for i in rng]
+            seen = set()
+            for _ in range(ACTIVE_SET_MAX_ITER):
+                v_next, p, bad = attempt(mode, fixed)
+                if not bad:
+                    return v_next, p
+                seen.add(tuple(mode))
+                for i in bad:
+                    mode[i] = 0.0 if mode[i] != 0.0 else (-1.0 if p[i] > 0.0 else 1.0)
+                if tuple(mode) in seen:
+                    break
+            # The flips went round in a circle (seen with ill-conditioned M, n >= 3): try every
+            # assignment of modes, in a fixed order, and take the first consistent one.
+            for modes in itertools.product((0.0, 1.0, -1.0), repeat=n):
+                v_next, p, bad = attempt(list(modes), fixed)
+                if not bad:
+                    return v_next, p
+            return None
+
+        found = None if fixed else search(False)
+        if found is None:
+            # No assignment is consistent: a joint that reverses feels F_s, one that keeps on
+            # F(v) < F_s, and coupled joints' conditions can then contradict each other.  With
+            # each joint's bound fixed whatever its mode, the conditions are those of a strictly
+            # convex problem (minimize (v' - v_free)^T M (v' - v_free) / 2 + sum_i h B_i v'_i^2 / 2
+            # + sum_i bound_i |v'_i|), whose one solution the same search finds.
+            found = search(True)
+        if found is None:
+            raise FrictionSolveError("the friction impulse found no consistent stick/slip modes")
+        return self._impulses(*found)
 
     def _impulses(self, v_next: list, p: list) -> tuple[list, list, list]:
         p_visc = [-hb * vi for hb, vi in zip(self.hB, v_next)]

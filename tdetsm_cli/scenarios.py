@@ -24,6 +24,7 @@ import pinocchio as pin
 from .controllers import CONTROLLERS, Gains
 from .disturbance import Constant, Disturbance, Sine, Spring
 from .errors import RobotError, ScenarioError
+from .eventplant import AUTO_RATE, MAX_SUBSTEPS, RK4_LIMIT, viscous_rate
 from .friction import JointFriction
 from .paths import data_dir, resolve, shipped_names
 from .robots import Robot, load_robot, with_armature, with_payload
@@ -360,7 +361,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     # control (first: the period is needed to check the plant step)
     ct = _Table(file, "control", top.get("control"), origin, n)
     period = ct.number("period", lo=0.0, lo_open=True)
-    _use_tuned(ct, path, name, robot)
+    _use_tuned(ct, path, name, robot, urdf)
     gains = Gains(
         m_bar=_effort_vector(ct, "m_bar", _MISSING, robot, lo=0.0, lo_open=True),
         k_p=ct.vector("k_p", lo=0.0),
@@ -384,11 +385,16 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     # plant
     pt = _Table(file, "plant", top.get("plant", {}), origin)
     integrator = pt.string("integrator", "rk4-events", choices=["rk4-events", "moreau"])
-    step = pt.number("step", period if integrator == "rk4-events" else period / 10.0,
-                     lo=0.0, lo_open=True)
-    ratio = period / step
-    if step > period or abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise pt.fail("step", f"must divide control.period = {period:g} s, got {step:g} s")
+    # rk4-events: "auto" (the default) is the longest step dividing the period that resolves
+    # the fastest viscous mode; it is decided once friction and trajectory are known (below)
+    step = pt.get("step", "auto" if integrator == "rk4-events" else period / 10.0)
+    if step == "auto" and integrator != "rk4-events":
+        raise pt.fail("step", "\"auto\" is for integrator = \"rk4-events\"; give the moreau step in s")
+    if step != "auto":
+        step = pt.number("step", lo=0.0, lo_open=True)
+        ratio = period / step
+        if step > period or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise pt.fail("step", f"must divide control.period = {period:g} s, got {step:g} s")
     pt.done()
 
     # friction: by default the URDF's <dynamics friction damping> (zero where it has none)
@@ -516,6 +522,8 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     paper = top.get("paper", {})
     _check_paper(_Table(file, "paper", paper, origin), len(output.columns))
     top.done()
+    if integrator == "rk4-events":
+        step = _rk4_step(pt, step, period, robot, friction, trajectory, hold, duration)
 
     return Scenario(
         name=name, description=description, path=path, robot=robot, friction=friction,
@@ -527,10 +535,32 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     )
 
 
+def _rk4_step(pt: _Table, step, period: float, robot: Robot, friction: JointFriction,
+              trajectory, hold: float, duration: float) -> float:
+    """The RK4 plant step: "auto" gives period / k for the least k with h r <= AUTO_RATE, r the
+    fastest viscous decay along the reference (eventplant.viscous_rate); a step given in s
+    past RK4's stability limit h r <= RK4_LIMIT is refused (the run would blow up)."""
+    t = np.linspace(0.0, duration, 41)
+    poses = np.vstack([trajectory.start[None, :], trajectory.sample(t)[0]])
+    rate, joint = viscous_rate(robot, friction.viscous, poses)
+    if step == "auto":
+        k = max(1, math.ceil(period * rate / AUTO_RATE - 1e-9))
+        if k > MAX_SUBSTEPS:
+            raise pt.fail("step", f"\"auto\": the viscous friction of joint {robot.joint_names[joint]} "
+                          f"decays at {rate:.4g} 1/s, which needs more than {MAX_SUBSTEPS} RK4 steps "
+                          "per control period; use integrator = \"moreau\" (implicit friction)")
+        return period / k
+    if step * rate > RK4_LIMIT:
+        raise pt.fail("step", f"{step:g} s is past RK4's stability limit for the viscous friction of "
+                      f"joint {robot.joint_names[joint]} (it decays at {rate:.4g} 1/s: the step must be "
+                      f"below {RK4_LIMIT / rate:.3g} s); leave it out (\"auto\") or make it shorter")
+    return step
+
+
 TUNED_KEYS = ("m_bar", "beta", "gamma")
 
 
-def _use_tuned(ct: _Table, path: Path, name: str, robot: Robot) -> None:
+def _use_tuned(ct: _Table, path: Path, name: str, robot: Robot, urdf: str) -> None:
     """``m_bar`` (``beta``, ``gamma``) = "tuned": the values ``tdetsm tune`` found for this
     robot, from gains/NAME.toml beside the scenario file or among the shipped scenarios."""
     wanted = [k for k in TUNED_KEYS if ct.table.get(k) == "tuned"]
@@ -541,7 +571,7 @@ def _use_tuned(ct: _Table, path: Path, name: str, robot: Robot) -> None:
     entry = (table or {}).get(robot.name)
     if not isinstance(entry, dict):
         raise ct.fail(wanted[0], f"\"tuned\": no tuned gains for robot {robot.name!r} in "
-                      f"gains/{name}.toml: run `tdetsm tune {name} --robot {robot.urdf}` and give "
+                      f"gains/{name}.toml: run `tdetsm tune {name} --robot {urdf}` and give "
                       "its values, or write numbers here")
     tuned = dict(ct.table)
     for k in wanted:

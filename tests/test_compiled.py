@@ -101,3 +101,27 @@ def test_a_joint_type_the_core_does_not_take_is_named():
     model.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")
     robot = SimpleNamespace(model=model, urdf="wheel.urdf")
     assert "nq != nv" in compiled.supports(robot)
+
+
+@pytest.mark.parametrize("fixed", [False, True])
+def test_compiled_friction_solve_is_the_python_solve(fixed):
+    """The friction impulse on random steps of 2-7 joints (ill-conditioned M, stick, slip and
+    mixed; test_friction.random_case): the same modes, and numbers equal to 1e-13 of the
+    impulse scale (the same operations in the same order; libm's exp on both sides).  `fixed`
+    is the convex fallback, reached in runs only where no mode assignment is consistent."""
+    from test_friction import random_case
+
+    from tdetsm_cli.friction import FrictionSolver
+
+    gen = np.random.default_rng(5 if fixed else 6)
+    for case in range(300):
+        n = 2 + case % 6
+        fr, M, h, v, v_free, stuck = random_case(gen, n)
+        ref = [np.array(x) for x in FrictionSolver(fr, h).solve(
+            v.tolist(), v_free.tolist(), M.tolist(), stuck.tolist(), fixed=fixed)]
+        got = compiled.friction_solve(fr, h, v, v_free, M, stuck, fixed)
+        assert got is not None, f"case {case}"
+        assert np.array_equal(np.sign(got[0]), np.sign(ref[0])), f"case {case}"
+        pscale = np.abs(M).max() * (np.abs(v_free).max() + np.abs(ref[0]).max()) + h * fr.static.max()
+        for a, b in zip(got, ref):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * pscale)

@@ -431,6 +431,44 @@ def test_coupled_solve_finds_the_unique_consistent_mode_ill_conditioned():
     assert tuple(np.sign(v_next)) == (0.0, 1.0, 1.0)
 
 
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_the_fallback_is_the_convex_problems_minimizer(n):
+    """Where no mode assignment with the hysteresis is consistent, the solver fixes each
+    joint's bound (Stribeck for a joint that keeps sliding, F_s otherwise) whatever the mode.
+    v_next must then be the one minimizer of the strictly convex
+        f(v') = (v' - v_free)^T M (v' - v_free) / 2 + sum h B v'^2 / 2 + sum bound |v'|.
+    Its optimality conditions (g = M (v' - v_free) + h B v' equals -bound sgn v' where
+    v' != 0, |g| <= bound where v' = 0) are checked to 1e-12 of the impulse scale, and scipy's
+    minimizer (Powell, from v_free and from 0) finds no lower f."""
+    from scipy.optimize import minimize
+
+    from tdetsm_cli.friction import FrictionSolver
+
+    gen = np.random.default_rng(77 + n)
+    for case in range(40):
+        fr, M, h, v, v_free, stuck = random_case(gen, n)
+        v_next, _, _ = FrictionSolver(fr, h).solve(v.tolist(), v_free.tolist(), M.tolist(),
+                                                   stuck.tolist(), fixed=True)
+        v_next = np.array(v_next)
+        keeps = ~stuck & (v != 0.0)
+        bound = h * np.array([stribeck(fr.coulomb[i], fr.static[i], fr.stribeck_velocity[i], v[i])
+                              if keeps[i] else fr.static[i] for i in range(n)])
+        g = M @ (v_next - v_free) + h * fr.viscous * v_next
+        pscale = np.abs(M).max() * (np.abs(v_next).max() + np.abs(v_free).max()) + bound.max()
+        moving = v_next != 0.0
+        np.testing.assert_allclose(g[moving], -bound[moving] * np.sign(v_next[moving]),
+                                   rtol=0, atol=1e-12 * pscale)
+        assert np.all(np.abs(g[~moving]) <= bound[~moving] + 1e-12 * pscale), f"case {case}"
+
+        def f(x):
+            d = x - v_free
+            return 0.5 * d @ M @ d + 0.5 * h * float(fr.viscous @ (x * x)) + float(bound @ np.abs(x))
+
+        for x0 in (v_free, np.zeros(n)):
+            res = minimize(f, x0, method="Powell", options={"xtol": 1e-12, "ftol": 1e-15})
+            assert f(v_next) <= res.fun + 1e-12 * (1.0 + abs(res.fun)), f"case {case}"
+
+
 # --------------------------------------------------------------------------------------------
 # 6. Convergence as the step shrinks (stick-slip, gravity on)
 # --------------------------------------------------------------------------------------------

@@ -76,9 +76,9 @@ struct FrictionSolver {
   // v: velocity at the start of the step; v_free: at its end without friction; M: M(q), only
   // the upper triangle read (row-major, n x n); stuck: joints at rest after the last step.
   // Out: v_next (exactly 0 on stuck joints), the dry and viscous impulses.  False when no
-  // consistent set of modes exists.
+  // consistent set of modes exists.  fixed: the convex fallback alone (friction.py's `fixed`).
   bool solve(const double* v, const double* v_free, const double* M, const bool* stuck,
-             double* v_next, double* p_dry, double* p_visc) const {
+             double* v_next, double* p_dry, double* p_visc, bool fixed = false) const {
     double Ms[MAXJ][MAXJ], Mvf[MAXJ], h_slide[MAXJ], sgn_v[MAXJ], p[MAXJ];
     bool keeps[MAXJ];
     for (int i = 0; i < n; ++i)
@@ -92,8 +92,12 @@ struct FrictionSolver {
       keeps[i] = !stuck[i] && v[i] != 0.0;
       sgn_v[i] = v[i] > 0.0 ? 1.0 : -1.0;
     }
+    // the dry-friction bound of joint i in mode m; fixed: the same whatever the mode
+    auto level = [&](int i, double m, bool fixed) {
+      return (keeps[i] && (fixed || m == sgn_v[i])) ? h_slide[i] : hFs[i];
+    };
     // v_next and p for given modes (0 stuck, +1 / -1 sliding that way); true when consistent
-    auto attempt = [&](const double* mode, bool* bad) {
+    auto attempt = [&](const double* mode, bool fixed, bool* bad) {
       int S[MAXJ], m = 0;
       for (int i = 0; i < n; ++i) {
         v_next[i] = 0.0;
@@ -103,7 +107,7 @@ struct FrictionSolver {
         double A[MAXJ][MAXJ], rhs[MAXJ], x[MAXJ];
         for (int a = 0; a < m; ++a) {
           const int i = S[a];
-          rhs[a] = Mvf[i] - mode[i] * ((keeps[i] && mode[i] == sgn_v[i]) ? h_slide[i] : hFs[i]);
+          rhs[a] = Mvf[i] - mode[i] * level(i, mode[i], fixed);
           for (int b = 0; b < m; ++b) A[a][b] = Ms[i][S[b]] + (a == b ? hB[i] : 0.0);
         }
         solve_spd(m, A, rhs, x);
@@ -114,7 +118,7 @@ struct FrictionSolver {
         double acc = 0.0;
         for (int j = 0; j < n; ++j) acc += Ms[i][j] * v_next[j];
         p[i] = acc - Mvf[i];
-        bad[i] = mode[i] != 0.0 ? v_next[i] * mode[i] <= 0.0 : std::fabs(p[i]) > hFs[i];
+        bad[i] = mode[i] != 0.0 ? v_next[i] * mode[i] <= 0.0 : std::fabs(p[i]) > level(i, 0.0, fixed);
         ok = ok && !bad[i];
       }
       return ok;
@@ -126,38 +130,44 @@ struct FrictionSolver {
       }
       return true;
     };
-    // warm start from the last step's modes, then flip every inconsistent joint
-    double mode[MAXJ];
-    bool bad[MAXJ];
-    for (int i = 0; i < n; ++i)
-      mode[i] = stuck[i] ? 0.0 : (v[i] > 0.0 ? 1.0 : (v[i] < 0.0 ? -1.0 : 0.0));
-    std::vector<std::vector<double>> seen;
-    for (int it = 0; it < 50; ++it) {  // ACTIVE_SET_MAX_ITER
-      if (attempt(mode, bad)) return finish();
-      seen.emplace_back(mode, mode + n);
+    auto search = [&](bool fixed) {
+      // warm start from the last step's modes, then flip every inconsistent joint
+      double mode[MAXJ];
+      bool bad[MAXJ];
       for (int i = 0; i < n; ++i)
-        if (bad[i]) mode[i] = mode[i] != 0.0 ? 0.0 : (p[i] > 0.0 ? -1.0 : 1.0);
-      bool repeat = false;
-      for (const auto& s : seen) {
-        bool same = true;
-        for (int i = 0; i < n && same; ++i) same = s[i] == mode[i];
-        repeat = repeat || same;
+        mode[i] = stuck[i] ? 0.0 : (v[i] > 0.0 ? 1.0 : (v[i] < 0.0 ? -1.0 : 0.0));
+      std::vector<std::vector<double>> seen;
+      for (int it = 0; it < 50; ++it) {  // ACTIVE_SET_MAX_ITER
+        if (attempt(mode, fixed, bad)) return true;
+        seen.emplace_back(mode, mode + n);
+        for (int i = 0; i < n; ++i)
+          if (bad[i]) mode[i] = mode[i] != 0.0 ? 0.0 : (p[i] > 0.0 ? -1.0 : 1.0);
+        bool repeat = false;
+        for (const auto& s : seen) {
+          bool same = true;
+          for (int i = 0; i < n && same; ++i) same = s[i] == mode[i];
+          repeat = repeat || same;
+        }
+        if (repeat) break;
       }
-      if (repeat) break;
-    }
-    // the flips went round in a circle: every assignment of modes, in itertools.product's
-    // order over (0, +1, -1), the first consistent one
-    long total = 1;
-    for (int i = 0; i < n; ++i) total *= 3;
-    const double values[3] = {0.0, 1.0, -1.0};
-    for (long c = 0; c < total; ++c) {
-      long r = c;
-      for (int i = n - 1; i >= 0; --i) {
-        mode[i] = values[r % 3];
-        r /= 3;
+      // the flips went round in a circle: every assignment of modes, in itertools.product's
+      // order over (0, +1, -1), the first consistent one
+      long total = 1;
+      for (int i = 0; i < n; ++i) total *= 3;
+      const double values[3] = {0.0, 1.0, -1.0};
+      for (long c = 0; c < total; ++c) {
+        long r = c;
+        for (int i = n - 1; i >= 0; --i) {
+          mode[i] = values[r % 3];
+          r /= 3;
+        }
+        if (attempt(mode, fixed, bad)) return true;
       }
-      if (attempt(mode, bad)) return finish();
-    }
+      return false;
+    };
+    // no consistent modes with the hysteresis: fix each joint's bound whatever its mode (a
+    // strictly convex problem, one solution; friction.py's solve)
+    if ((!fixed && search(false)) || search(true)) return finish();
     return false;
   }
 };

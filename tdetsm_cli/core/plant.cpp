@@ -705,6 +705,23 @@ void tdetsm_run_batch(RunSpec** specs, int count, int threads) {
 
 // The controller alone over a recorded sequence (tests; the benchmark's cost per step):
 // tau_applied[k-1] is fed back at instant k.  Returns the wall time per step, s.
+// One friction impulse (friction.py's FrictionSolver(f, h).solve), for the tests: 1 when a
+// consistent set of modes was found.
+int tdetsm_friction_solve(int n, const double* B, const double* Fc, const double* Fs,
+                          const double* vs, double h, const double* v, const double* v_free,
+                          const double* M, const int* stuck, int fixed, double* v_next,
+                          double* p_dry, double* p_visc) {
+  tdetsm::Friction f;
+  f.n = n;
+  for (int i = 0; i < n; ++i) {
+    f.B[i] = B[i], f.Fc[i] = Fc[i], f.Fs[i] = Fs[i], f.vs[i] = vs[i];
+    f.stribeck = f.stribeck || Fs[i] > Fc[i];
+  }
+  bool st[tdetsm::MAXJ];
+  for (int i = 0; i < n; ++i) st[i] = stuck[i] != 0;
+  return tdetsm::FrictionSolver(f, h).solve(v, v_free, M, st, v_next, p_dry, p_visc, fixed != 0);
+}
+
 double tdetsm_controller_steps(int n, int K, const double* m_bar, const double* k_p,
                                const double* k_d, const double* beta, const double* gamma,
                                double L, double lpf_cutoff, const double* y, const double* q_d,
