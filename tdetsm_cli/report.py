@@ -24,7 +24,12 @@ def _pair(ours, paper, digits: int = 4) -> str:
     return text if paper is None else f"{text} [cyan]/ {_fmt(paper, digits)}[/cyan]"
 
 
+WIDE = 3  # columns (joints or axes) beyond which a comparison is printed a joint per row
+
+
 def comparison_table(rep: dict) -> Table:
+    """Controllers as rows and columns as columns; a joint per row beyond WIDE columns (a
+    7-joint arm's 14 cells a row do not fit a terminal)."""
     cols = rep["columns"]
     has_paper = any(r.get("paper_rms") for r in rep["rows"])
     vs = " / paper" if has_paper else ""
@@ -34,21 +39,41 @@ def comparison_table(rep: dict) -> Table:
                  f"x = ratio to the {rep['proposed']} row{vs}."),
         caption_justify="left", min_width=76,
     )
+    none = [None] * len(cols)
+
+    def cells(row):
+        """The row's RMS and ratio cells, column by column (None for a run that diverged)."""
+        if row["status"] != "ok":
+            return None
+        paper, paper_ratio = row.get("paper_rms") or none, row.get("paper_ratio") or none
+        return ([_pair(x, p) for x, p in zip(row["rms"], paper)],
+                [_pair(x, p, 3) for x, p in zip(row["ratio"] or none, paper_ratio)])
+
+    if len(cols) > WIDE:
+        table.caption = table.caption.replace(f"the {rep['proposed']} row", f"the {rep['proposed']} column")
+        table.add_column("joint", no_wrap=True)
+        for row in rep["rows"]:
+            table.add_column(f"{row['label']}{vs}", justify="right")
+            table.add_column("x", justify="right")
+        per = [cells(row) for row in rep["rows"]]
+        for j, c in enumerate(cols):
+            line = [c]
+            for row, got in zip(rep["rows"], per):
+                line += ([got[0][j], got[1][j]] if got else
+                         ([f"[red]diverged at t = {row['t']:.3f} s[/red]", ""] if j == 0 else ["", ""]))
+            table.add_row(*line)
+        return table
     table.add_column("controller", no_wrap=True)
     for c in cols:
         table.add_column(f"{c}{vs}", justify="right")
     for c in cols:
         table.add_column(f"x {c}{vs}", justify="right")
-    none = [None] * len(cols)
     for row in rep["rows"]:
-        if row["status"] != "ok":
+        got = cells(row)
+        if got is None:
             table.add_row(row["label"], f"[red]diverged at t = {row['t']:.3f} s[/red]")
             continue
-        paper, paper_ratio = row.get("paper_rms") or none, row.get("paper_ratio") or none
-        cells = [row["label"]]
-        cells += [_pair(x, p) for x, p in zip(row["rms"], paper)]
-        cells += [_pair(x, p, 3) for x, p in zip(row["ratio"] or none, paper_ratio)]
-        table.add_row(*cells)
+        table.add_row(row["label"], *got[0], *got[1])
     return table
 
 
@@ -129,15 +154,23 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
 
 
 def print_robots(rows: list[dict], console: Console) -> None:
+    """A robot per section, a joint per line with its limits."""
     table = Table(title="Robots tdetsm knows (limits from the URDF; gravity is -z)",
-                  caption="mass: the moving links'. A scenario's robot.urdf is one of these "
-                          "names or a path to a .urdf file.", caption_justify="left")
-    for name in ["robot", "from", "joints", "torque limits (N m)", "speed limits (rad/s)", "mass (kg)"]:
-        table.add_column(name, justify="right" if name == "mass (kg)" else "left")
+                  caption="Under each name: urdf/ (tdetsm's own) or erd (the installed "
+                          "example-robot-data).  mass: the moving links'.  A scenario's robot.urdf "
+                          "is one of these names or a path to a .urdf file.", caption_justify="left")
+    table.add_column("robot", no_wrap=True)
+    table.add_column("joint", no_wrap=True)
+    table.add_column("effort N m", justify="right", no_wrap=True)
+    table.add_column("speed rad/s", justify="right", no_wrap=True)
+    table.add_column("mass kg", justify="right", no_wrap=True)
     for r in rows:
-        table.add_row(r["name"], r["source"], f"{len(r['joints'])}: " + ", ".join(r["joints"]),
-                      ", ".join(f"{x:g}" for x in r["effort_limit"]),
-                      ", ".join(f"{x:.3g}" for x in r["velocity_limit"]), f"{r['mass']:.3f}")
+        source = "erd" if r["source"] == "example-robot-data" else r["source"]
+        table.add_row(f"{r['name']}\n[dim]{source}[/dim]",
+                      "\n".join(f"{i + 1} {name}" for i, name in enumerate(r["joints"])),
+                      "\n".join(f"{x:g}" for x in r["effort_limit"]),
+                      "\n".join(f"{x:.3g}" for x in r["velocity_limit"]), f"{r['mass']:.3f}",
+                      end_section=True)
     console.print(table)
 
 

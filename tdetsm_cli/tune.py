@@ -3,11 +3,15 @@
 1. K_P = wn^2, K_D = 2 zeta wn (the target error dynamics).
 2. L is the scenario's sampling period.
 3. M_bar, "increased from small positive values": all joints' M_bar double together from
-   M_START; when the closed loop turns noisy, the noisiest joint (by its own torque) keeps its
-   last quiet value and stops rising, and the others go on, until every joint has stopped.
-   A joint already noisy at M_START (a light wrist) is halved first until the start is quiet.
-   (Raising one joint while the others stay at M_START fails on heavy arms: at M_START the
-   rest of the arm cannot hold itself up, and the trial means nothing.)
+   M_START while they stay quiet.  When a trial turns noisy, each joint still rising is
+   probed, doubled alone from the last quiet M_bar; those whose probe is noisy keep their
+   last quiet value and stop rising (the noisiest joint of the trial, if no probe is), and
+   the others go on, until every joint has stopped.  (Joints couple: a trial that doubled
+   six joints may be noisy on a wrist because of the shoulder, so the torques alone do not
+   say whose step it was.)  A joint already noisy at M_START (a light wrist) is halved first
+   until the start is quiet.  (Raising one joint while the others stay at M_START fails on
+   heavy arms: at M_START the rest of the arm cannot hold itself up, and the trial means
+   nothing.)
 4. beta and gamma: a grid search of the proposed control on the RMS error, each joint's RMS
    divided by Hsia's law's with the same M_bar, K_P, K_D (so every joint counts alike).  Where
    no pair of the grid is quiet, converging and better than Hsia's law, beta = 0 (Hsia's law)
@@ -55,6 +59,14 @@ def _noise(result, limit: np.ndarray) -> np.ndarray:
     return jitter(result) / limit
 
 
+def _worst(out, limit: np.ndarray, frozen: np.ndarray) -> int:
+    """The joint a noisy run is due to: the one a diverged run names, else the noisiest by its
+    own torque, among those not frozen."""
+    if isinstance(out, SimulationDiverged) and out.joint is not None and not frozen[out.joint]:
+        return int(out.joint)
+    return int(np.argmax(np.where(frozen, -np.inf, _noise(out, limit))))
+
+
 def tune(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
          wn: float = 10.0, zeta: float = 1.0, threads: int = 2) -> dict:
     """Gains for a scenario by the guideline (module docstring); plain dicts, SI units."""
@@ -72,60 +84,70 @@ def tune(scenario: str, overrides: dict | None = None, origin: dict | None = Non
                              "(it measures noise against it)")
     searching = dict(over, **{"report.divergence_error": 1e6})  # no divergence stop
 
-    def runs(m_bars, controller="hsia", extra=None, full=False):
+    def runs(m_bars, controller="hsia", extras=({},), full=False):
+        """One batch: every M_bar of m_bars with every override set of extras."""
         cases = []
         for m in m_bars:
-            o = dict(over if full else searching, **{"control.m_bar": [float(x) for x in m]})
-            o.update(extra or {})
-            cases.append((load_scenario(scenario, o), controller, None))
+            for extra in extras:
+                o = dict(over if full else searching, **{"control.m_bar": [float(x) for x in m]})
+                o.update(extra)
+                cases.append((load_scenario(scenario, o), controller, None))
         return simulate_batch(cases, threads=threads)
 
-    # 3. M_bar: all joints double together from M_START; when the loop turns noisy, the
-    # noisiest joint (by its own torque) keeps its last quiet value and stops rising
+    # 3. M_bar (module docstring): halve the start until quiet, then double together, with
+    # one-joint probes to find which joint a failed trial is due to
     m_bar = np.full(n, M_START)
     frozen = np.zeros(n, dtype=bool)
-    cap = M_START * 2.0 ** DOUBLINGS
+    floor, cap = M_START / 2.0 ** HALVINGS, M_START * 2.0 ** DOUBLINGS
     steps = []
-    # a light joint may be noisy at M_START already: halve the noisiest until the start is
-    # quiet (such a joint then stays at its quiet value)
+
+    def trial(m_bars, stage):
+        outs = runs(m_bars)
+        quiet = []
+        for m, out in zip(m_bars, outs):
+            noise = _noise(out, limit)
+            q = not isinstance(out, SimulationDiverged) and not np.any(noise > NOISY)
+            steps.append({"stage": stage, "m_bar": [float(x) for x in m],
+                          "noise": noise.tolist(), "quiet": q})
+            quiet.append(q)
+        return outs, quiet
+
+    # a light joint may be noisy at M_START already: halve the noisiest (by its own torque, or
+    # the one a diverged run names) until the start is quiet; it then keeps its quiet value
     for _ in range(n * HALVINGS):
-        (out,) = runs([m_bar])
-        noise = _noise(out, limit)
-        quiet = not isinstance(out, SimulationDiverged) and not np.any(noise > NOISY)
-        steps.append({"m_bar": m_bar.tolist(), "noise": noise.tolist(), "quiet": quiet})
+        (out,), (quiet,) = trial([m_bar], "start")
         if quiet:
             break
-        worst = int(np.argmax(noise))
-        if m_bar[worst] <= M_START / 2.0 ** HALVINGS:
+        worst = _worst(out, limit, frozen=np.zeros(n, dtype=bool))
+        if m_bar[worst] <= floor:
             break
         m_bar[worst] /= 2.0
         frozen[worst] = True
+    # then every joint not yet stopped doubles together; a trial that turns noisy stops the
+    # joints that are noisy when doubled alone (the noisiest of the trial if none is alone)
     for _ in range(DOUBLINGS + n):
         if frozen.all():
             break
-        trial = np.where(frozen, m_bar, 2.0 * m_bar)
-        (out,) = runs([trial])
-        noise = _noise(out, limit)
-        quiet = not isinstance(out, SimulationDiverged) and not np.any(noise > NOISY)
-        steps.append({"m_bar": trial.tolist(), "noise": noise.tolist(), "quiet": quiet})
+        up = np.where(frozen, m_bar, 2.0 * m_bar)
+        (out,), (quiet,) = trial([up], "double")
         if quiet:
-            m_bar = trial
+            m_bar = up
             frozen |= m_bar >= cap
             continue
-        if isinstance(out, SimulationDiverged) and out.joint is not None and not frozen[out.joint]:
-            worst = out.joint
-        else:
-            worst = int(np.argmax(np.where(frozen, -np.inf, noise)))
-        frozen[worst] = True
+        rising = [j for j in range(n) if not frozen[j]]
+        bad = rising
+        if len(rising) > 1:  # probes: each rising joint doubled alone
+            _, quiet = trial([np.where(np.arange(n) == j, 2.0 * m_bar, m_bar) for j in rising],
+                             "probe")
+            bad = [j for j, q in zip(rising, quiet) if not q] or [_worst(out, limit, frozen)]
+        frozen[bad] = True
     # 4. beta and gamma: the proposed control on the whole trajectory
     (hsia,) = runs([m_bar], full=True)
     if isinstance(hsia, SimulationDiverged):
         raise UserInputError(f"{base.path}: Hsia's law diverges at the tuned M_bar: {hsia}")
     ref = hsia.rms()
     grid = [(g, b) for g in GAMMAS for b in BETAS]
-    outs = []
-    for g, b in grid:
-        outs.extend(runs([m_bar], "tsm", {"control.gamma": g, "control.beta": b}, full=True))
+    outs = runs([m_bar], "tsm", [{"control.gamma": g, "control.beta": b} for g, b in grid], full=True)
     scores = []
     for (g, b), out in zip(grid, outs):
         if isinstance(out, SimulationDiverged) or np.any(jitter(out) / limit > NOISY):

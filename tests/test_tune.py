@@ -85,24 +85,23 @@ def test_tune_command_prints_gains_and_writes_a_scenario(tmp_path):
 
 
 GAINS = Path(__file__).parent.parent / "scenarios" / "gains" / "track.toml"
-TUNED = sorted(tomllib.loads(GAINS.read_text()))
+TUNED = sorted(tomllib.loads(GAINS.read_text()))  # the robots with an entry
 
 
-def test_every_robot_is_tuned_or_says_why_not():
-    """The gains table covers every robot `tdetsm robots` lists: an entry, or a comment
-    with the reason its tuning failed (benchmarks/tune_all.py writes both)."""
-    text = GAINS.read_text()
-    for robot in known_robots():
-        assert robot in TUNED or f"# {robot}: not tuned:" in text, robot
+def test_every_robot_has_tuned_gains():
+    """The gains table covers every robot `tdetsm robots` lists (benchmarks/tune_all.py
+    writes it; a robot whose tuning failed would get a comment with the reason instead)."""
+    assert set(known_robots()) <= set(TUNED), sorted(set(known_robots()) - set(TUNED))
 
 
-@pytest.mark.parametrize("robot", TUNED)
-def test_one_second_of_track_on_every_tuned_robot(robot):
-    """Every tuned robot runs a second of `track` (after its 0.5 s hold) with the proposed
-    control and its gains from scenarios/gains/track.toml, without diverging."""
+@pytest.mark.parametrize("robot", known_robots())
+def test_one_second_of_track_on_every_robot(robot):
+    """Every robot `tdetsm robots` lists runs a second of `track` (after its 0.5 s hold) with
+    the proposed control and its gains from scenarios/gains/track.toml, without diverging,
+    and the tracking error stays below 5 deg: the arm follows the moves, it does not fall."""
     sc = load_scenario("track", {"robot.urdf": robot, "run.duration": 1.0})
     res = simulate(sc, "tsm")
-    assert np.all(np.isfinite(res.q)) and np.abs(res.e).max() < sc.divergence_error
+    assert np.all(np.isfinite(res.q)) and np.abs(res.e).max() < np.radians(5.0)
 
 
 @needs_core
