@@ -91,26 +91,40 @@ def _runs(paths: list[Path]) -> list[SavedRun]:
     return runs
 
 
+MAX_COLUMNS = 3  # panels side by side; a 6-joint arm gets two rows of three
+
+
 def _grid(n: int, rows: int = 1, width: float = 4.2, height: float = 2.6):
-    fig, axes = plt.subplots(rows, n, figsize=(width * n, height * rows), squeeze=False,
-                             layout="constrained")
-    return fig, axes
+    """n panels (each ``rows`` axes high), at most MAX_COLUMNS side by side.  Returns the
+    figure and ``at(row, i)``: panel i's axes of that row."""
+    cols = min(n, MAX_COLUMNS)
+    blocks = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows * blocks, cols, figsize=(width * cols, height * rows * blocks),
+                             squeeze=False, layout="constrained")
+
+    def at(row: int, i: int):
+        return axes[(i // cols) * rows + row][i % cols]
+
+    for i in range(n, blocks * cols):  # the last block's empty places
+        for row in range(rows):
+            fig.delaxes(at(row, i))
+    return fig, at
 
 
 def tracking(runs: list[SavedRun]):
     first = runs[0]
     joints = first.meta["joints"]
     cart = first.space == "cartesian"
-    fig, axes = _grid(len(joints) + (1 if cart else 0))
+    fig, at = _grid(len(joints) + (1 if cart else 0))
     for i, name in enumerate(joints):
-        ax = axes[0][i]
+        ax = at(0, i)
         ax.plot(first.a["t"], first.a["q_des"][:, i] * DEG, "k--", lw=1.0, label="desired")
         for r in runs:
             ax.plot(r.a["t"], r.a["q"][:, i] * DEG, lw=0.9, label=r.label(runs))
         ax.set(title=f"joint {name}", xlabel="t (s)", ylabel=f"{name} (deg)")
         ax.legend(fontsize=7)
     if cart:  # the end-effector path in the plane of the first two axes
-        ax = axes[0][-1]
+        ax = at(0, len(joints))
         cols = first.meta["columns"]
         for r in runs:
             x_des, x = _positions(r)
@@ -134,9 +148,9 @@ def error(runs: list[SavedRun]):
     first = runs[0]
     cols = first.meta["columns"]
     scale, unit = UNITS[first.unit], UNIT_LABELS[first.unit]
-    fig, axes = _grid(len(cols))
+    fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
-        ax = axes[0][i]
+        ax = at(0, i)
         for r in runs:
             ax.plot(r.a["t"], r.a["error"][:, i] * scale, lw=0.8, label=r.label(runs))
         ax.axhline(0.0, color="0.6", lw=0.5)
@@ -147,9 +161,9 @@ def error(runs: list[SavedRun]):
 
 def torque(runs: list[SavedRun]):
     joints = runs[0].meta["joints"]
-    fig, axes = _grid(len(joints))
+    fig, at = _grid(len(joints))
     for i, name in enumerate(joints):
-        ax = axes[0][i]
+        ax = at(0, i)
         for r in runs:
             ax.plot(r.a["t"], r.a["tau"][:, i], lw=0.8, label=r.label(runs))
         ax.set(title=f"control input, joint {name}", xlabel="t (s)", ylabel=f"tau {name} (N m)")
@@ -160,25 +174,25 @@ def torque(runs: list[SavedRun]):
 def tde(runs: list[SavedRun]):
     """Fig. 3 (soft and hard terms, their TDE errors) and Fig. 5 (injection, TSM torque)."""
     joints = runs[0].meta["joints"]
-    fig, axes = _grid(len(joints), rows=3, height=2.3)
+    fig, at = _grid(len(joints), rows=3, height=2.3)
     for i, name in enumerate(joints):
         for r in runs:
             lab = r.label(runs)
-            a = axes[0][i]
+            a = at(0, i)
             a.plot(r.a["t"], r.a["soft"][:, i], lw=0.8, label=f"S, {lab}")
             a.plot(r.a["t"], r.a["tde_error_soft"][:, i], lw=0.8, label=f"S - S(t-L), {lab}")
-            b = axes[1][i]
+            b = at(1, i)
             b.plot(r.a["t"], r.a["hard"][:, i], lw=0.8, label=f"H, {lab}")
             b.plot(r.a["t"], r.a["tde_error_hard"][:, i], lw=0.8, label=f"H - H(t-L), {lab}")
-            c = axes[2][i]
+            c = at(2, i)
             c.plot(r.a["t"], r.a["injection"][:, i], lw=0.8, label=f"M_bar u0, {lab}")
             c.plot(r.a["t"], r.a["correction"][:, i], lw=0.8, label=f"TSM, {lab}")
-        axes[0][i].set(title=f"soft terms, joint {name} (Fig. 3a)", ylabel="N m")
-        axes[1][i].set(title=f"hard terms, joint {name} (Fig. 3b)", ylabel="N m")
-        axes[2][i].set(title=f"injection and TSM torque, joint {name} (Fig. 5)",
+        at(0, i).set(title=f"{name}: soft terms (Fig. 3a)", ylabel="N m")
+        at(1, i).set(title=f"{name}: hard terms (Fig. 3b)", ylabel="N m")
+        at(2, i).set(title=f"{name}: injection, TSM (Fig. 5)",
                        xlabel="t (s)", ylabel="N m")
         for row in range(3):
-            axes[row][i].legend(fontsize=6)
+            at(row, i).legend(fontsize=6)
     return fig
 
 
@@ -200,9 +214,9 @@ def sweep(folder: Path, param: str | None = None):
     one_scenario = len({g["scenario"] for g in rep["groups"]}) == 1
     lines = dict.fromkeys((g["scenario"], g["controller"], *(json.dumps(g[o]) for o in others))
                           for g in rep["groups"])
-    fig, axes = _grid(len(cols))
+    fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
-        ax = axes[0][i]
+        ax = at(0, i)
         for line in lines:
             gs = [g for g in rep["groups"]
                   if (g["scenario"], g["controller"], *(json.dumps(g[o]) for o in others)) == line
@@ -227,9 +241,9 @@ def batch(folder: Path):
     cols = list(dict.fromkeys(c for g in rep["groups"] for c in g["rms"]))
     units = {g["unit"] for g in rep["groups"] if g["unit"]}
     unit = units.pop() if len(units) == 1 else "report unit"
-    fig, axes = _grid(len(cols))
+    fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
-        ax = axes[0][i]
+        ax = at(0, i)
         gs = [g for g in rep["groups"] if c in g["rms"]]
         x = range(len(gs))
         for k, g in zip(x, gs):
@@ -260,9 +274,9 @@ def comparison(sc, outcomes: dict):
     """``compare --plot``: each controller's tracking error per column, in the report unit."""
     scale, unit = UNITS[sc.unit], UNIT_LABELS[sc.unit]
     cols = list(sc.output.columns)
-    fig, axes = _grid(len(cols))
+    fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
-        ax = axes[0][i]
+        ax = at(0, i)
         for key, res in outcomes.items():
             if hasattr(res, "error"):
                 ax.plot(res.t, res.error[:, i] * scale, lw=0.8, label=key)

@@ -11,6 +11,7 @@ import pytest
 import tdetsm_cli.controllers as controllers
 from tdetsm_cli import load_scenario, simulate
 from tdetsm_cli.controllers import Gains, TDEController, gains_for, sig
+from tdetsm_cli.robots import known_robots
 
 L = 1e-3
 
@@ -209,3 +210,27 @@ def test_closed_loop_beta_zero_equals_hsia_bitwise():
                                             "control.beta": 0.0}), "tsm")
     b = simulate(sc, "hsia")
     assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+
+
+@pytest.mark.parametrize("robot", known_robots())
+def test_on_every_robot_the_controller_is_built_from_gains_and_the_joint_count(robot, monkeypatch):
+    """The boundary on every robot `tdetsm robots` lists: in a closed loop on `track`, the one
+    controller is built from a Gains of numbers alone, each per-joint array of the joint
+    count, nothing from the model."""
+    built = []
+    original = TDEController.__init__
+
+    def spy(self, gains):
+        built.append(gains)
+        original(self, gains)
+
+    monkeypatch.setattr(TDEController, "__init__", spy)
+    sc = load_scenario("track", {"robot.urdf": robot, "run.duration": 0.01, "startup.hold": 0.0})
+    simulate(sc, "tsm", engine="python")
+    (gains,) = built
+    for name in Gains.__dataclass_fields__:
+        value = getattr(gains, name)
+        if isinstance(value, np.ndarray):
+            assert value.shape == (sc.n,) and value.dtype == np.float64, (name, value)
+        else:
+            assert value is None or type(value) is float, (name, value)

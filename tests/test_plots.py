@@ -105,3 +105,17 @@ def test_plot_and_compare_commands_write_images(tmp_path, puma_runs):
     assert bad.returncode == 2 and "not a saved run" in bad.stderr
     bad = tdetsm("compare", "sim-two", "--plot", str(tmp_path / "x.jpg"), cwd=tmp_path)
     assert bad.returncode == 2 and "--plot" in bad.stderr
+
+
+def test_a_six_joint_arm_is_laid_out_three_panels_a_row(tmp_path):
+    """Panels wrap at MAX_COLUMNS: a UR5's six joints in two rows of three, the TDE figure's
+    three rows per joint in two blocks, no empty axes."""
+    folder, _ = saved(tmp_path, "track", "tsm", {"robot.urdf": "ur5", "run.duration": 0.5}, "ur5")
+    fig = plots.figure([folder], "tracking")
+    assert len(fig.axes) == 6
+    rows = sorted({round(ax.get_position().y0, 3) for ax in fig.axes})
+    cols = sorted({round(ax.get_position().x0, 3) for ax in fig.axes})
+    assert len(rows) == 2 and len(cols) == 3
+    assert [ax.get_title() for ax in fig.axes][3] == "joint wrist_1_joint"
+    fig = plots.figure([folder], "tde")
+    assert len(fig.axes) == 18 and len({round(ax.get_position().x0, 3) for ax in fig.axes}) == 3
