@@ -523,7 +523,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     _check_paper(_Table(file, "paper", paper, origin), len(output.columns))
     top.done()
     if integrator == "rk4-events":
-        step = _rk4_step(pt, step, period, robot, friction, trajectory, hold, duration)
+        step = _rk4_step(pt, step, period, robot, friction, trajectory, duration)
 
     return Scenario(
         name=name, description=description, path=path, robot=robot, friction=friction,
@@ -536,7 +536,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
 
 
 def _rk4_step(pt: _Table, step, period: float, robot: Robot, friction: JointFriction,
-              trajectory, hold: float, duration: float) -> float:
+              trajectory, duration: float) -> float:
     """The RK4 plant step: "auto" gives period / k for the least k with h r <= AUTO_RATE, r the
     fastest viscous decay along the reference (eventplant.viscous_rate); a step given in s
     past RK4's stability limit h r <= RK4_LIMIT is refused (the run would blow up)."""
