@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -329,11 +330,15 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
         values["robot.urdf"], origin["robot.urdf"] = robot, "--robot"
     if write_file and Path(write_file).suffix != ".toml":
         raise UserInputError(f"--write {write_file}: a scenario file ends in .toml")
+    if write_file and not Path(write_file).absolute().parent.is_dir():  # before minutes of tuning
+        raise UserInputError(f"--write {write_file}: no folder {Path(write_file).absolute().parent}")
     with _busy(as_json, f"tuning {target} ..."):
         rep = tuning.tune(scenario, values, origin, wn=wn, zeta=zeta,
                           threads=workers or studies.default_workers())
-    if write_file:
-        Path(write_file).write_text(tuning.scenario_text(rep))
+    if write_file:  # whole or not at all: an existing file is replaced only by a complete one
+        tmp = Path(write_file).with_name(Path(write_file).name + ".tmp")
+        tmp.write_text(tuning.scenario_text(rep))
+        os.replace(tmp, write_file)
         rep["written"] = write_file
     if as_json:
         click.echo(json.dumps(rep))
@@ -514,6 +519,9 @@ def main(argv: list[str] | None = None) -> None:
     except SimulationDiverged as exc:
         click.echo(f"tdetsm: {exc}", err=True)
         sys.exit(1)
+    except OSError as exc:  # a file that cannot be read or written: its name and the reason
+        click.echo(f"tdetsm: error: {exc.filename or ''}: {exc.strerror or exc}", err=True)
+        sys.exit(2)
     except KeyboardInterrupt:
         click.echo("tdetsm: interrupted", err=True)
         sys.exit(130)

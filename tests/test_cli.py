@@ -189,3 +189,14 @@ def test_compare_keeps_going_when_a_row_diverges(tmp_path):
     rows = json.loads(out.stdout)["rows"]
     assert [r["status"] for r in rows] == ["diverged", "diverged"]
     assert all("diverged at t =" in r["message"] and r["rms"] is None for r in rows)
+
+
+def test_a_file_that_cannot_be_written_is_one_line_and_exit_2(tmp_path):
+    """An OS error on an output path (here a folder under a regular file) names the path and
+    the reason, with no traceback."""
+    (tmp_path / "plain").write_text("a file, not a folder")
+    out = tdetsm("run", "sim-one", "--duration", "0.1", "--out", str(tmp_path / "plain" / "run"),
+                 cwd=tmp_path)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert out.stderr.startswith("tdetsm: error: ") and "plain" in out.stderr
+    assert (tmp_path / "plain").read_text() == "a file, not a folder"

@@ -114,3 +114,11 @@ def test_a_robot_without_tuned_gains_is_told_to_tune(tmp_path):
     # and tuning it works from the generic scenario: the start gains stand in for "tuned"
     rep = tuning.tune("track", {"robot.urdf": str(path)})
     assert len(rep["m_bar"]) == 1 and rep["m_bar"][0] >= tuning.M_START
+
+
+def test_tune_refuses_a_write_it_could_not_do_before_tuning(tmp_path):
+    """--write into a folder that does not exist is one line and exit 2, at once (the tuning
+    would take minutes first), and nothing is written."""
+    out = tdetsm("tune", "single_arm", "--write", str(tmp_path / "missing" / "x.toml"), cwd=tmp_path)
+    assert out.returncode == 2 and "--write" in out.stderr and "Traceback" not in out.stderr
+    assert not (tmp_path / "missing").exists()
