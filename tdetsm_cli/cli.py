@@ -22,7 +22,7 @@ from .batchfile import Run, load_batch
 from .controllers import CONTROLLERS
 from .errors import SimulationDiverged, UserInputError
 from .robots import describe, known_robots, load_robot
-from .scenarios import list_scenarios, load_scenario
+from .scenarios import list_scenarios, load_scenario, scenario_names
 from .simulation import simulate
 from .store import Results
 
@@ -326,6 +326,9 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
     scenario = target
     if target in known_robots() or target in ERD_ARMS or target.endswith(".urdf"):
         scenario, robot = "track", target
+    elif not target.endswith(".toml") and target not in scenario_names():
+        raise UserInputError(f"tune {target}: neither a scenario ({', '.join(scenario_names())}) "
+                             f"nor a robot ({', '.join(known_robots())}), nor a .toml or .urdf path")
     if robot:
         values["robot.urdf"], origin["robot.urdf"] = robot, "--robot"
     if write_file and Path(write_file).suffix != ".toml":

@@ -122,3 +122,5 @@ def test_tune_refuses_a_write_it_could_not_do_before_tuning(tmp_path):
     out = tdetsm("tune", "single_arm", "--write", str(tmp_path / "missing" / "x.toml"), cwd=tmp_path)
     assert out.returncode == 2 and "--write" in out.stderr and "Traceback" not in out.stderr
     assert not (tmp_path / "missing").exists()
+    out = tdetsm("tune", "ur55", cwd=tmp_path)
+    assert out.returncode == 2 and "neither a scenario" in out.stderr and "ur5" in out.stderr
