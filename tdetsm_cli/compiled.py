@@ -148,7 +148,7 @@ def library():
                                             + [ctypes.c_double, ctypes.c_double] + [_d] * 7)
     lib.tdetsm_controller_steps.restype = ctypes.c_double
     lib.tdetsm_friction_solve.argtypes = ([ctypes.c_int] + [_d] * 4 + [ctypes.c_double] + [_d] * 3
-                                          + [ctypes.POINTER(ctypes.c_int), ctypes.c_int] + [_d] * 3)
+                                          + [_i, ctypes.c_int] + [_d] * 3)
     lib.tdetsm_friction_solve.restype = ctypes.c_int
     _lib = lib
     return _lib
@@ -310,6 +310,6 @@ def friction_solve(friction, h, v, v_free, M, stuck, fixed=False):
     out = [np.zeros(n) for _ in range(3)]
     ok = lib.tdetsm_friction_solve(n, *[_ptr(a) for a in arrays[:4]], float(h),
                                    *[_ptr(a) for a in arrays[4:]],
-                                   st.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), int(fixed),
+                                   _ptr(st, _i), int(fixed),
                                    *[_ptr(a) for a in out])
     return tuple(out) if ok else None

@@ -14,6 +14,16 @@ struct Friction {
   double B[MAXJ], Fc[MAXJ], Fs[MAXJ], vs[MAXJ];  // viscous, Coulomb, breakaway, Stribeck speed
   bool stribeck = false;                         // some joint has F_s > F_c
 
+  // the levels of n joints (friction.py's JointFriction)
+  void set(int joints, const double* B_, const double* Fc_, const double* Fs_, const double* vs_) {
+    n = joints;
+    stribeck = false;
+    for (int i = 0; i < n; ++i) {
+      B[i] = B_[i], Fc[i] = Fc_[i], Fs[i] = Fs_[i], vs[i] = vs_[i];
+      stribeck = stribeck || Fs[i] > Fc[i];
+    }
+  }
+
   // F(v) = F_c + (F_s - F_c) exp(-(v / v_s)^2), the level of a sliding joint, N m
   double level(int i, double v) const {
     if (!stribeck) return Fc[i];

@@ -213,15 +213,8 @@ struct Arm {
     for (int i = 0; i < n; ++i) model.armature[i] = r.armature[i];
     model.gravity.linear(Eigen::Vector3d(r.gravity[0], r.gravity[1], r.gravity[2]));
     data.reset(new Data(model));
-    fr.n = n;
-    for (int i = 0; i < n; ++i) {
-      fr.B[i] = r.B[i];
-      fr.Fc[i] = r.Fc[i];
-      fr.Fs[i] = r.Fs[i];
-      fr.vs[i] = r.vs[i];
-      fr.stribeck = fr.stribeck || r.Fs[i] > r.Fc[i];
-      dry[i] = r.Fs[i] > 0.0;
-    }
+    fr.set(n, r.B, r.Fc, r.Fs, r.vs);
+    for (int i = 0; i < n; ++i) dry[i] = r.Fs[i] > 0.0;
     decider = FrictionSolver(fr, DECIDE_STEP);
     dist.n = n;
     for (int k = 0; k < r.n_terms; ++k) {
@@ -703,8 +696,6 @@ void tdetsm_run_batch(RunSpec** specs, int count, int threads) {
   for (auto& th : pool) th.join();
 }
 
-// The controller alone over a recorded sequence (tests; the benchmark's cost per step):
-// tau_applied[k-1] is fed back at instant k.  Returns the wall time per step, s.
 // One friction impulse (friction.py's FrictionSolver(f, h).solve), for the tests: 1 when a
 // consistent set of modes was found.
 int tdetsm_friction_solve(int n, const double* B, const double* Fc, const double* Fs,
@@ -712,16 +703,14 @@ int tdetsm_friction_solve(int n, const double* B, const double* Fc, const double
                           const double* M, const int* stuck, int fixed, double* v_next,
                           double* p_dry, double* p_visc) {
   tdetsm::Friction f;
-  f.n = n;
-  for (int i = 0; i < n; ++i) {
-    f.B[i] = B[i], f.Fc[i] = Fc[i], f.Fs[i] = Fs[i], f.vs[i] = vs[i];
-    f.stribeck = f.stribeck || Fs[i] > Fc[i];
-  }
+  f.set(n, B, Fc, Fs, vs);
   bool st[tdetsm::MAXJ];
   for (int i = 0; i < n; ++i) st[i] = stuck[i] != 0;
   return tdetsm::FrictionSolver(f, h).solve(v, v_free, M, st, v_next, p_dry, p_visc, fixed != 0);
 }
 
+// The controller alone over a recorded sequence (tests; the benchmark's cost per step):
+// tau_applied[k-1] is fed back at instant k.  Returns the wall time per step, s.
 double tdetsm_controller_steps(int n, int K, const double* m_bar, const double* k_p,
                                const double* k_d, const double* beta, const double* gamma,
                                double L, double lpf_cutoff, const double* y, const double* q_d,
