@@ -138,7 +138,8 @@ def _check_random(file, key: str, spec: Any) -> None:
         raise _fail(file, where, f"normal = [mean, sd] needs sd >= 0, got {args!r}")
 
 
-def _lookup(raw: dict, dotted: str):
+def lookup(raw: dict, dotted: str):
+    """The value at a dotted key of nested tables, or None."""
     table = raw
     for k in dotted.split("."):
         if not isinstance(table, dict) or k not in table:
@@ -241,7 +242,7 @@ def load_batch(path: str | Path) -> Batch:
                     over = {ALIASES.get(k, k): v for k, v in params.items()}
                     for key, spec in random.items():
                         dotted = ALIASES.get(key, key)
-                        base_value = _lookup(base.raw, dotted)
+                        base_value = lookup(base.raw, dotted)
                         if next(iter(spec)) == "scale" and base_value is None:
                             raise _fail(file, f"batch.random.{key}", f"scale needs a value of {dotted} "
                                         f"in {s}, which has none")
@@ -277,14 +278,17 @@ def _loaded(file, path: str, overrides: dict, where: str):
 def describe(run: Run) -> str:
     """One line naming a run: scenario, controller, seed and parameters."""
     parts = [run.scenario, run.controller, f"seed {run.seed}"]
-    parts += [f"{k} = {_short(v)}" for k, v in run.params.items()]
+    parts += [f"{k} = {show_value(v)}" for k, v in run.params.items()]
     return ", ".join(parts)
 
 
-def _short(v: Any) -> str:
+def show_value(v: Any) -> str:
+    """A parameter value for people: floats to 6 digits, lists in brackets, None as ""."""
+    if v is None:
+        return ""
     if isinstance(v, float):
         return f"{v:.6g}"
     if isinstance(v, list):
-        return "[" + ", ".join(_short(x) for x in v) + "]"
+        return "[" + ", ".join(show_value(x) for x in v) + "]"
     return str(v)
 

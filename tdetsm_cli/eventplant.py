@@ -32,8 +32,8 @@ import scipy.linalg
 
 from .disturbance import Disturbance
 from .friction import FrictionSolver, JointFriction
-from .plant import PeriodTorques, Plant, mass_matrix
-from .robots import Robot
+from .plant import PeriodTorques, Plant
+from .robots import Robot, mass_matrix
 
 MAX_EVENTS = 40  # per control period, before falling back to the Moreau scheme
 DECIDE_STEP = 1e-6  # s, the short step of the mode decision: long enough that the impulses

@@ -24,20 +24,6 @@ from .friction import FrictionSolver, JointFriction
 from .robots import Robot
 
 
-_LOWER: dict[int, tuple] = {}
-
-
-def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
-    """Joint-space inertia M(q), symmetric (crba fills only the upper triangle: mirror it)."""
-    M = pin.crba(model, data, q).copy()
-    n = M.shape[0]
-    lower = _LOWER.get(n)
-    if lower is None:
-        lower = _LOWER[n] = np.tril_indices(n, -1)
-    M[lower] = M.T[lower]
-    return M
-
-
 @dataclass
 class PeriodTorques:
     """Friction and disturbance torques averaged over one control period, N m, eq. (1) signs.

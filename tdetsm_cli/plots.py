@@ -27,10 +27,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .batchfile import lookup, show_value  # noqa: E402
 from .errors import UserInputError  # noqa: E402
 from .saved import load_run  # noqa: E402
 from .scenarios import UNIT_LABELS, UNITS  # noqa: E402
-from .summary import summarize  # noqa: E402
+from .summary import columns_and_unit, summarize  # noqa: E402
 
 KINDS = ("tracking", "error", "torque", "tde", "sweep", "batch")
 RUN_KINDS = ("tracking", "error", "torque", "tde")
@@ -53,25 +54,13 @@ class SavedRun:
         diff = [k for k in keys if len({json.dumps(r.value(k)) for r in others}) > 1]
         if len({r.meta["seed"] for r in others}) > 1:
             diff.append("run.seed")
-        extra = [f"{k.split('.')[-1]} = {_fmt(self.value(k))}" for k in diff]
+        extra = [f"{k.split('.')[-1]} = {show_value(self.value(k))}" for k in diff]
         return ", ".join([text] + extra)
 
     def value(self, dotted: str):
         """A scenario value of the run as it ran (from the resolved tables)."""
-        table = self.meta["resolved"]
-        for k in dotted.split("."):
-            if not isinstance(table, dict) or k not in table:
-                return self.meta["overrides"].get(dotted)
-            table = table[k]
-        return table
-
-
-def _fmt(v) -> str:
-    if isinstance(v, float):
-        return f"{v:g}"
-    if isinstance(v, list):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return str(v)
+        value = lookup(self.meta["resolved"], dotted)
+        return self.meta["overrides"].get(dotted) if value is None else value
 
 
 def _runs(paths: list[Path]) -> list[SavedRun]:
@@ -208,9 +197,8 @@ def sweep(folder: Path, param: str | None = None):
     if param not in params:
         raise UserInputError(f"--param {param}: not a parameter of {folder}; one of {', '.join(params)}")
     others = [p for p in varied if p != param]
-    cols = list(dict.fromkeys(c for g in rep["groups"] for c in g["rms"]))
-    units = {g["unit"] for g in rep["groups"] if g["unit"]}
-    unit = units.pop() if len(units) == 1 else "report unit"
+    cols, unit = columns_and_unit(rep)
+    unit = unit or "report unit"
     one_scenario = len({g["scenario"] for g in rep["groups"]}) == 1
     lines = dict.fromkeys((g["scenario"], g["controller"], *(json.dumps(g[o]) for o in others))
                           for g in rep["groups"])
@@ -225,7 +213,7 @@ def sweep(folder: Path, param: str | None = None):
             if not gs:
                 continue
             name = line[1] if one_scenario else f"{line[0]} {line[1]}"
-            name = ", ".join([name] + [f"{o} = {_fmt(json.loads(v))}" for o, v in zip(others, line[2:])])
+            name = ", ".join([name] + [f"{o} = {show_value(json.loads(v))}" for o, v in zip(others, line[2:])])
             ax.errorbar([g[param] for g in gs], [g["rms"][c]["mean"] for g in gs],
                         yerr=[g["rms"][c]["std"] for g in gs], marker="o", ms=3, capsize=2,
                         label=name)
@@ -238,9 +226,8 @@ def sweep(folder: Path, param: str | None = None):
 def batch(folder: Path):
     """Mean RMS per controller over every run of the batch, with one standard deviation."""
     rep = summarize(folder, [])
-    cols = list(dict.fromkeys(c for g in rep["groups"] for c in g["rms"]))
-    units = {g["unit"] for g in rep["groups"] if g["unit"]}
-    unit = units.pop() if len(units) == 1 else "report unit"
+    cols, unit = columns_and_unit(rep)
+    unit = unit or "report unit"
     fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
         ax = at(0, i)

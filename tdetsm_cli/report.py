@@ -8,6 +8,10 @@ from __future__ import annotations
 from rich.console import Console
 from rich.table import Table
 
+from .batchfile import show_value
+from .scenarios import UNITS
+from .summary import columns_and_unit
+
 
 def _fmt(x: float | None, digits: int = 4) -> str:
     if x is None:
@@ -228,7 +232,7 @@ def print_run_list(batch, console: Console) -> None:
         table.add_column(name, justify="right" if name in ("#", "seed") else "left")
     for i, r in enumerate(batch.runs, 1):
         table.add_row(str(i), r.run_id, r.scenario, r.controller, str(r.seed),
-                      *(_param(r.params.get(p)) for p in batch.params))
+                      *(show_value(r.params.get(p)) for p in batch.params))
     console.print(table)
     scen = len({r.scenario for r in batch.runs})
     ctrl = len({r.controller for r in batch.runs})
@@ -236,16 +240,6 @@ def print_run_list(batch, console: Console) -> None:
     points = len(batch.runs) // max(1, scen * ctrl * seeds)
     console.print(f"{len(batch.runs)} runs = {scen} scenario(s) x {ctrl} controller(s) x "
                   f"{points} parameter point(s) x {seeds} seed(s)")
-
-
-def _param(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    if isinstance(v, list):
-        return "[" + ", ".join(_param(x) for x in v) + "]"
-    return str(v)
 
 
 class batch_progress:
@@ -285,9 +279,8 @@ class batch_progress:
 
 def print_summary(rep: dict, console: Console) -> None:
     """``summarize``: one row per group, mean +- standard deviation over its runs."""
-    cols = list(dict.fromkeys(c for g in rep["groups"] for c in g["rms"]))
-    units = {g["unit"] for g in rep["groups"] if g["unit"]}
-    unit = units.pop() if len(units) == 1 else "report units"
+    cols, unit = columns_and_unit(rep)
+    unit = unit or "report units"
     table = Table(title=f"{rep['folder']}: RMS error ({unit}), mean +- sd over the runs of each group",
                   caption=f"{rep['runs']} rows; grouped by {', '.join(rep['group_by'])}",
                   caption_justify="left")
@@ -297,7 +290,7 @@ def print_summary(rep: dict, console: Console) -> None:
     for k in keys + ["runs", "failed"] + cols:
         table.add_column(k, justify="left" if k in ("scenario", "controller") else "right")
     for g in rep["groups"]:
-        cells = [_param(g[k]) for k in keys] + [str(g["runs"]), str(g["failed"])]
+        cells = [show_value(g[k]) for k in keys] + [str(g["runs"]), str(g["failed"])]
         for c in cols:
             st = g["rms"].get(c)
             cells.append("" if not st else f"{st['mean']:.4g}" if st["std"] == 0.0
@@ -308,7 +301,7 @@ def print_summary(rep: dict, console: Console) -> None:
 
 def print_tune(rep: dict, console: Console) -> None:
     """``tune``: the gains per joint and the RMS they give, against Hsia's law."""
-    scale, unit = (180e3 / 3.141592653589793, "1e-3 deg") if rep["unit"] == "rad" else (1e3, "mm")
+    scale, unit = (UNITS["mdeg"], "1e-3 deg") if rep["unit"] == "rad" else (UNITS["mm"], "mm")
     table = Table(title=f"{rep['scenario']} on {rep['robot']}: gains by the guideline (Sec. 4.4)",
                   caption=f"K_P = wn^2 = {rep['k_p']:g}, K_D = 2 zeta wn = {rep['k_d']:g}, "
                           f"beta = {rep['beta']:g}, gamma = {rep['gamma']:g}; M_bar doubled "

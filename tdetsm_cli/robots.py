@@ -87,6 +87,20 @@ def with_armature(robot: Robot, armature: np.ndarray) -> Robot:
     return replace(robot, model=model)
 
 
+_LOWER: dict[int, tuple] = {}
+
+
+def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """Joint-space inertia M(q), symmetric (crba fills only the upper triangle: mirror it)."""
+    M = pin.crba(model, data, q).copy()
+    n = M.shape[0]
+    lower = _LOWER.get(n)
+    if lower is None:
+        lower = _LOWER[n] = np.tril_indices(n, -1)
+    M[lower] = M.T[lower]
+    return M
+
+
 # Fixed-base arms of example-robot-data: name -> the URDF under its robots/ folder.  Recent
 # releases ship the files without a Python loader; they are found through the installed
 # distribution's file list (``erd_root``).
@@ -233,8 +247,7 @@ def _check_inertia(path: Path, model: pin.Model) -> None:
                              f"positive semi-definite (mass {I.mass:g}, eigenvalues "
                              f"{', '.join(f'{e:.3g}' for e in eig)})")
     q = np.clip(np.zeros(model.nq), model.lowerPositionLimit, model.upperPositionLimit)
-    M = pin.crba(model, model.createData(), q)
-    M = np.triu(M) + np.triu(M, 1).T
+    M = mass_matrix(model, model.createData(), q)
     eig = np.linalg.eigvalsh(M)
     if eig.min() <= 0.0:
         j = int(np.argmin(np.diag(M)))

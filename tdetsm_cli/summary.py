@@ -15,9 +15,6 @@ from .errors import UserInputError
 from .scenarios import UNIT_LABELS, UNITS
 from .store import read_results
 
-FIXED = ("run_id", "scenario", "controller", "seed", "status", "reason", "report_unit", "wall_s")
-
-
 def parameters(head: list[str]) -> list[str]:
     """The batch parameter columns of a results header."""
     end = head.index("status")
@@ -65,6 +62,14 @@ def summarize(folder, by: list[str] | None = None) -> dict:
             "parameters": params, "runs": len(rows), "groups": out}
 
 
+def columns_and_unit(rep: dict) -> tuple[list[str], str | None]:
+    """The error columns of a summary's groups, in order of appearance, and their common unit
+    label (None when the groups' units differ)."""
+    cols = list(dict.fromkeys(c for g in rep["groups"] for c in g["rms"]))
+    units = {g["unit"] for g in rep["groups"] if g["unit"]}
+    return cols, units.pop() if len(units) == 1 else None
+
+
 def _column(metric: str) -> str:
     """rms_q1_rad -> q1."""
     return metric[len("rms_"):].rsplit("_", 1)[0]
@@ -78,7 +83,7 @@ def _parse(v: str):
 
 
 def to_csv_rows(rep: dict) -> tuple[list[str], list[list]]:
-    cols = sorted({c for g in rep["groups"] for c in g["rms"]}, key=lambda c: c)
+    cols = sorted({c for g in rep["groups"] for c in g["rms"]})
     keys = rep["group_by"]
     head = keys + ["runs", "failed", "unit"] + [f"{c}_{s}" for c in cols for s in ("mean", "std")]
     body = []
