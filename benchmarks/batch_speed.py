@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tdetsm_cli import compiled, executors
+from tdetsm_cli import executors
 from tdetsm_cli.batchfile import load_batch
 from tdetsm_cli.store import Results
 
@@ -37,7 +37,8 @@ def measure(workers: int, folder: Path, batch) -> dict:
     results = Results(folder, batch, fresh=True)
     t0 = time.perf_counter()
     failed = 0
-    for chunk in executors.execute(batch.runs, "local", workers):
+    work = [(r, batch.scenarios[r.run_id]) for r in batch.runs]
+    for chunk in executors.execute(work, "local", workers):
         for rec, _ in chunk:
             results.append(rec)
             failed += rec["status"] != "finished"
@@ -51,7 +52,6 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    compiled.library()  # build or load the core before anything is timed
     cores = os.cpu_count() or 1
     with tempfile.TemporaryDirectory() as tmp:
         study = Path(tmp) / "study.toml"
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
         batch = load_batch(study)
         cases = [measure(w, Path(tmp) / f"w{w}", batch) for w in sorted({1, cores})]
     if args.json:
-        print(json.dumps({"engine": "compiled" if compiled.library() else "python", "cases": cases}))
+        print(json.dumps({"engine": "compiled", "cases": cases}))
         return 0
     print(f"tdetsm batch: {len(batch.runs)}-run gamma x beta sweep of puma (21 simulated s each)")
     print(f"{'workers':>8} {'wall s':>8} {'runs/s':>8} {'sim s/s':>8}")

@@ -5,12 +5,19 @@
     result.rms()        # rad, per joint, true error over the trajectory
 """
 
-from .controllers import CONTROLLERS, Gains, TDEController
+import importlib
+
 from .errors import RobotError, ScenarioError, SimulationDiverged, TdetsmError, UserInputError
-from .robots import Robot, known_robots, load_robot
-from .scenarios import Scenario, list_scenarios, load_scenario
-from .simulation import SimulationResult, run_controllers, simulate
-from .batch import simulate_batch
+
+# The rest is imported on first use (``tdetsm_cli.simulate``, ``from tdetsm_cli import ...``):
+# the package itself loads neither numpy nor Pinocchio, and the CLI starts fast.
+_LAZY = {
+    "CONTROLLERS": "controllers", "Gains": "controllers", "TDEController": "controllers",
+    "Robot": "robots", "known_robots": "robots", "load_robot": "robots",
+    "Scenario": "scenarios", "list_scenarios": "scenarios", "load_scenario": "scenarios",
+    "SimulationResult": "simulation", "run_controllers": "simulation", "simulate": "simulation",
+    "simulate_batch": "engines",
+}
 
 __all__ = [
     "CONTROLLERS", "Gains", "TDEController", "RobotError", "ScenarioError", "SimulationDiverged",
@@ -19,3 +26,15 @@ __all__ = [
     "simulate_batch",
 ]
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    globals()[name] = value  # once: later lookups do not come here
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -36,7 +36,7 @@ import itertools
 import json
 import tomllib
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +79,8 @@ class Batch:
     # what the runs report, one (error space, error columns, joint names) per distinct kind,
     # read off every run's validated scenario (a grid over robot.urdf changes them)
     outputs: tuple = ()
+    scenarios: dict = field(default_factory=dict)  # run_id -> its validated scenario (the
+    # runs travel to the workers with them)
 
 
 def _fail(file, key: str, msg: str) -> UserInputError:
@@ -186,9 +188,13 @@ def load_batch(path: str | Path) -> Batch:
     if controllers is not None:
         if not (isinstance(controllers, list) and controllers and all(isinstance(c, str) for c in controllers)):
             raise _fail(file, "batch.controllers", f"must be a non-empty list of {', '.join(CONTROLLERS)}")
-        bad = [c for c in controllers if c not in CONTROLLERS]
-        if bad:
-            raise _fail(file, "batch.controllers", f"unknown controller {bad[0]!r}: one of {', '.join(CONTROLLERS)}")
+        for c in controllers:
+            if c not in CONTROLLERS:  # a plug-in: it must load (plugins.py)
+                from .plugins import resolve
+                try:
+                    resolve(c)
+                except UserInputError as exc:
+                    raise _fail(file, "batch.controllers", str(exc)) from None
     seeds = b.get("seeds", [1])
     if isinstance(seeds, int) and not isinstance(seeds, bool):
         if seeds < 1:
@@ -254,18 +260,19 @@ def load_batch(path: str | Path) -> Batch:
     # every run's scenario must load (a grid value out of range names its run)
     checked: dict[str, object] = {}
     outputs: dict[tuple, None] = {}
+    scenarios = {}
     for r in runs:
         key = json.dumps([r.path, sorted(r.overrides.items())], sort_keys=True)
         if key not in checked:
             checked[key] = _loaded(file, r.path, r.overrides, f"run {r.run_id} ({describe(r)})")
-        sc = checked[key]
+        sc = scenarios[r.run_id] = checked[key]
         outputs[(sc.output.space, sc.output.columns, sc.robot.joint_names)] = None
         if r.controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
             raise _fail(file, "batch.controllers", f"tsm-lpf needs control.lpf_cutoff in {r.scenario}")
     digest = hashlib.sha1("".join(r.run_id for r in runs).encode()).hexdigest()[:16]
     params = list(fixed) + list(grid) + list(random)
     return Batch(file=file, runs=runs, params=params, save_series=save_series, digest=digest,
-                 outputs=tuple(outputs))
+                 outputs=tuple(outputs), scenarios=scenarios)
 
 
 def _loaded(file, path: str, overrides: dict, where: str):

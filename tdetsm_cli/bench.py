@@ -14,8 +14,8 @@ from __future__ import annotations
 import statistics
 import time
 
-from . import compiled
-from .batch import simulate_batch
+from . import compiled, engines
+from .engines import simulate_batch
 from .controllers import gains_for
 from .errors import SimulationDiverged
 from .scenarios import load_scenario
@@ -25,13 +25,14 @@ CHUNK = 100
 
 
 def engine() -> dict:
-    """Which engine runs, and what building or loading it cost in this process, s."""
+    """The compiled core of this installation and what importing it cost in this process, s
+    (it is built at install: nothing compiles at run time)."""
+    import sys
     t0 = time.perf_counter()
-    lib = compiled.library()
-    return {"engine": "compiled" if lib is not None else "python",
-            "compile_seconds": compiled.build_seconds,
-            "load_seconds": time.perf_counter() - t0 - compiled.build_seconds,
-            "reason": compiled.reason()}
+    loaded = "tdetsm_cli._core" in sys.modules
+    from . import compiled
+    return {"engine": "compiled", "extension": compiled._core.__file__,
+            "load_seconds": 0.0 if loaded else time.perf_counter() - t0}
 
 
 def _values(duration: float | None) -> tuple[dict, dict]:
@@ -39,17 +40,21 @@ def _values(duration: float | None) -> tuple[dict, dict]:
     return values, {"run.duration": "--duration"}
 
 
+def _timed(sc, controller, engine: str, repeats: int):
+    walls, res = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = simulate(sc, controller, engine=engine)
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls), res
+
+
 def single_case(name: str, controller: str, duration: float | None = None) -> dict:
     """One run's real-time factor, its controller's cost per step and the shares of its time."""
     values, origin = _values(duration)
     sc = load_scenario(name, values, origin)
-    fast = sc.integrator == "rk4-events" and compiled.engine_for(sc.robot)
-    walls = []
-    for _ in range(3 if fast else 1):
-        t0 = time.perf_counter()
-        res = simulate(sc, controller)
-        walls.append(time.perf_counter() - t0)
-    wall = statistics.median(walls)
+    fast = engines.why_not_compiled(sc) is None
+    wall, res = _timed(sc, controller, "auto", 3 if fast else 1)
     prof = simulate(sc, controller, profile=True)
     total = sum(prof.timings.values()) or 1.0
     periods = len(res.t)
@@ -60,12 +65,34 @@ def single_case(name: str, controller: str, duration: float | None = None) -> di
         per_step = prof.timings["controller"] / periods
     simulated = sc.hold + sc.duration
     return {
-        "name": sc.name, "controller": controller, "engine": "compiled" if fast else "python",
+        "name": sc.name, "controller": controller, "engine": res.engine,
         "integrator": sc.integrator, "plant_step": sc.plant_step,
         "plant_steps": int(round(simulated / sc.plant_step)),
         "sim_seconds": simulated, "wall_seconds": wall, "realtime_factor": simulated / wall,
         "controller_us_per_step": 1e6 * per_step,
         "shares": {k: v / total for k, v in prof.timings.items()},
+    }
+
+
+def plugin_case(name: str, controller: str, duration: float | None = None) -> dict:
+    """The Python controller as a plug-in over the compiled plant against the Python engine
+    and the all-compiled run, in this process: wall time per control period of each, the
+    ratios, and how far the plug-in run's positions are from the Python engine's."""
+    import numpy as np
+    values, origin = _values(duration)
+    sc = load_scenario(name, values, origin)
+    python, py_res = _timed(sc, controller, "python", 1)
+    plugin, pl_res = _timed(sc, controller, "compiled-plant", 3)
+    whole, _ = _timed(sc, controller, "compiled", 3)
+    periods = len(py_res.t)
+    return {
+        "name": sc.name, "controller": controller, "case": "plug-in", "periods": periods,
+        "python_us_per_period": 1e6 * python / periods,
+        "plugin_us_per_period": 1e6 * plugin / periods,
+        "compiled_us_per_period": 1e6 * whole / periods,
+        "plugin_speedup_over_python": python / plugin,
+        "compiled_speedup_over_plugin": plugin / whole,
+        "max_q_difference_rad": float(np.max(np.abs(pl_res.q - py_res.q))),
     }
 
 

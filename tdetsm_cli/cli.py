@@ -3,6 +3,10 @@
 Every user error (a bad option, file or field) prints one line to stderr and exits 2; a run
 that diverges prints where and why and exits 1.  ``--json`` prints one JSON object and nothing
 else.
+
+The commands import what they use when they run (numpy, Pinocchio, scipy, matplotlib, rich and
+tdetsm's own modules on them): ``tdetsm --help``, ``list``, ``--version`` and the shell
+completion load none of them and start in a tenth of a second.
 """
 
 from __future__ import annotations
@@ -12,19 +16,16 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
-from rich.console import Console
+from click.shell_completion import CompletionItem
 
-from . import bench as benchmark
-from . import executors, metrics, report, saved, studies, summary
-from .batchfile import Run, load_batch
-from .controllers import CONTROLLERS
+from .catalog import ERD_ARMS, known_robots, list_scenarios, scenario_names
 from .errors import SimulationDiverged, UserInputError
-from .robots import describe, known_robots, load_robot
-from .scenarios import list_scenarios, load_scenario, scenario_names
-from .simulation import simulate
-from .store import Results
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 
 class Numbers(click.ParamType):
@@ -61,6 +62,86 @@ class Step(click.ParamType):
 
 STEP = Step()
 
+
+class ControllerSpec(click.ParamType):
+    """A controller: a built-in name, an installed plug-in's name, path/to/file.py:Class or
+    package.module:Class (plugins.py).  A spec that does not resolve is one line naming it,
+    exit 2, before anything runs."""
+
+    name = "NAME|FILE.py:CLASS|MODULE:CLASS"
+
+    def convert(self, value, param, ctx):
+        if ctx is not None and ctx.resilient_parsing:  # shell completion: the default unchecked
+            return value
+        return check_controller(value, f"--{param.name}" if param is not None else "--controller")
+
+    def shell_complete(self, ctx, param, incomplete):
+        if ":" in incomplete or os.sep in incomplete:
+            return [CompletionItem(incomplete, type="file")]
+        return [CompletionItem(n) for n in _controllers() if n.startswith(incomplete)]
+
+
+def _controllers() -> dict[str, str]:
+    from .plugins import available  # the controllers module imports numpy
+    return available()
+
+
+def check_controller(spec: str, option: str) -> str:
+    """``spec`` if it names a controller, else a UserInputError naming the option."""
+    from .plugins import is_builtin, resolve
+    if not is_builtin(spec):
+        try:
+            resolve(spec)
+        except UserInputError as exc:
+            raise UserInputError(f"{option} {spec}: {exc}") from None
+    return spec
+
+
+CONTROLLER = ControllerSpec()
+
+
+def _complete(names: list[str], suffixes: tuple[str, ...], incomplete: str) -> list[CompletionItem]:
+    """The names starting with ``incomplete``, and the files here ending in one of ``suffixes``;
+    the shell's own file completion for a path (or when nothing matches)."""
+    if os.sep in incomplete or incomplete.startswith((".", "~")):
+        return [CompletionItem(incomplete, type="file")]
+    found = [n for n in names if n.startswith(incomplete)]
+    try:
+        found += sorted(p.name for p in Path().iterdir()
+                        if p.name.startswith(incomplete) and p.suffix in suffixes and p.is_file())
+    except OSError:
+        pass
+    return [CompletionItem(n) for n in found] or [CompletionItem(incomplete, type="file")]
+
+
+def complete_scenario(ctx, param, incomplete: str) -> list[CompletionItem]:
+    """Shell completion of a SCENARIO: the shipped names and the .toml files."""
+    return _complete(scenario_names(), (".toml",), incomplete)
+
+
+def complete_robot(ctx, param, incomplete: str) -> list[CompletionItem]:
+    """Shell completion of --robot: the robots of `tdetsm robots` and the .urdf files."""
+    return _complete(known_robots(), (".urdf",), incomplete)
+
+
+def complete_target(ctx, param, incomplete: str) -> list[CompletionItem]:
+    """Shell completion of tune's TARGET: a scenario or a robot."""
+    return _complete(scenario_names() + known_robots(), (".toml", ".urdf"), incomplete)
+
+
+class _Version:
+    """What ``--version`` prints after ``tdetsm``: the installed distribution's version (else
+    ``tdetsm_cli.__version__``), looked up only when printed (importlib.metadata takes ~40 ms)."""
+
+    def __str__(self) -> str:
+        from importlib import metadata
+        try:
+            return metadata.version("tdetsm")
+        except metadata.PackageNotFoundError:
+            from . import __version__
+            return __version__
+
+
 WORKERS = click.option("--workers", type=click.IntRange(min=1), default=None,
                        help="Workers for the runs: threads of the compiled core, else processes (default: the machine's cores).")
 
@@ -91,8 +172,8 @@ def scenario_options(f):
                       "or auto (RK4: resolves the fastest viscous mode; the default)."),
         click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only; "
                       "0 to the robot's robot.payload_max). compare adds it as one more row."),
-        click.option("--robot", help="Robot: a name from `tdetsm robots` or a .urdf path "
-                      "(sets robot.urdf; e.g. tdetsm run track --robot panda)."),
+        click.option("--robot", shell_complete=complete_robot, help="Robot: a name from `tdetsm robots` "
+                      "or a .urdf path (sets robot.urdf; e.g. tdetsm run track --robot panda)."),
         click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else."),
     ]):
         f = decorator(f)
@@ -100,6 +181,7 @@ def scenario_options(f):
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(_Version(), prog_name="tdetsm", message="%(prog)s %(version)s")
 def cli():
     """Model-free tracking control of robot arms: TDE + terminal sliding mode (Jin et al. 2011).
 
@@ -109,12 +191,15 @@ def cli():
 
 @cli.command("list")
 def list_cmd():
-    """List the scenarios, one line each.
+    """List the scenarios, one line each, then the controllers (built-in and installed).
 
     Example: tdetsm list
     """
     for name, desc in list_scenarios():
         click.echo(f"{name:14s} {desc}")
+    click.echo("controllers: --controller NAME, or FILE.py:Class / module:Class of your own")
+    for name, desc in _controllers().items():
+        click.echo(f"  {name:12s} {desc}")
 
 
 @cli.command()
@@ -124,17 +209,21 @@ def robots(as_json):
 
     Example: tdetsm robots
     """
-    rows = [describe(load_robot(name)) for name in known_robots()]
+    from . import report
+    from .robots import describe, load_robot
+    # tdetsm's own robots, tested: Pinocchio parses them, yourdfpy is not needed (nor imported)
+    rows = [describe(load_robot(name, validate=False)) for name in known_robots()]
     if as_json:
         click.echo(json.dumps({"robots": rows}))
         return
-    report.print_robots(rows, Console())
+    report.print_robots(rows, _console())
 
 
 @cli.command()
-@click.argument("scenario")
-@click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm",
-              show_default=True, help="Member of the controller family to run.")
+@click.argument("scenario", shell_complete=complete_scenario)
+@click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True,
+              help="A built-in controller (tdetsm list), an installed plug-in, or a plug-in "
+                   "of your own: path/to/file.py:Class or package.module:Class.")
 @click.option("--out", type=click.Path(file_okay=False), help="Save the run in this folder: "
               "run.npz (time series), summary.csv, run.json (to rerun it exactly).")
 @scenario_options
@@ -145,6 +234,10 @@ def run(scenario, controller, out, as_json, **opts):
 
     Example: tdetsm run sim-two --controller jin --beta 20 --out runs/jin20
     """
+    from . import metrics, report, saved
+    from .batchfile import Run
+    from .scenarios import load_scenario
+    from .simulation import simulate
     values, origin = _overrides(**opts)
     sc = load_scenario(scenario, values, origin)
     res = simulate(sc, controller)
@@ -159,7 +252,7 @@ def run(scenario, controller, out, as_json, **opts):
         click.echo(json.dumps(rep))
         return
     info = {"simulated": sc.hold + sc.duration, "wall": res.wall_time}
-    report.print_run(rep, info, Console())
+    report.print_run(rep, info, _console())
     if out:
         click.echo(f"saved: {out}/run.npz, summary.csv, run.json")
 
@@ -183,6 +276,9 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
 
     Example: tdetsm batch study.toml --out study --workers 2
     """
+    from . import executors, report, saved, summary
+    from .batchfile import load_batch
+    from .store import Results
     if fresh and resume:
         raise UserInputError("--fresh and --resume: give one of them")
     executor = executors.parse_executor(executor)
@@ -193,31 +289,31 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
         if as_json:
             click.echo(json.dumps({"file": file, "count": len(rows), "runs": rows}))
             return
-        report.print_run_list(b, Console())
+        report.print_run_list(b, _console())
         return
     folder = Path(out) if out else Path(file).with_name(Path(file).stem + "-results")
     results = Results(folder, b, fresh=fresh)
     pending = [r for r in b.runs if r.run_id not in results.done]
-    console = Console(stderr=True)
+    console = _console(stderr=True)
     quiet = as_json or not (console.is_terminal and sys.stdout.isatty())
     failed = 0
     by_id = {r.run_id: r for r in pending}
+    work = [(r, b.scenarios[r.run_id]) for r in pending]
     with report.batch_progress(console, len(b.runs), len(b.runs) - len(pending), quiet) as advance:
-        for chunk in executors.execute(pending, executor, workers, keep_results=b.save_series):
+        for chunk in executors.execute(work, executor, workers, keep_results=b.save_series):
             for rec, result in chunk:
                 results.append(rec)
                 failed += rec["status"] != "finished"
                 if result is not None:  # save_series: the run's folder under runs/
                     run = by_id[rec["run_id"]]
-                    sc = load_scenario(run.path, run.overrides)
-                    saved.save_run(folder / "runs" / run.run_id, sc, result, run)
+                    saved.save_run(folder / "runs" / run.run_id, b.scenarios[run.run_id], result, run)
             advance(len(chunk))
     rep = summary.summarize(folder)
     rep.update(ran=len(pending), skipped=len(b.runs) - len(pending), failed_now=failed)
     if as_json:
         click.echo(json.dumps(rep))
         return
-    report.print_summary(rep, Console())
+    report.print_summary(rep, _console())
     click.echo(f"{len(pending)} runs done now, {len(b.runs) - len(pending)} already in "
                f"{folder / 'results.csv'}; {failed} failed")
 
@@ -233,6 +329,7 @@ def summarize(folder, by, as_json, as_csv):
 
     Example: tdetsm summarize study --by gamma
     """
+    from . import report, summary
     rep = summary.summarize(folder, list(by) if by else None)
     if as_json:
         click.echo(json.dumps(rep))
@@ -243,7 +340,7 @@ def summarize(folder, by, as_json, as_csv):
         writer.writerow(head)
         writer.writerows(body)
         return
-    report.print_summary(rep, Console())
+    report.print_summary(rep, _console())
 
 
 @cli.command()
@@ -254,6 +351,7 @@ def rerun(folder, as_json):
 
     Example: tdetsm rerun runs/jin20
     """
+    from . import saved
     rep = saved.rerun(folder)
     if as_json:
         click.echo(json.dumps(rep))
@@ -266,7 +364,7 @@ def rerun(folder, as_json):
 
 
 @cli.command()
-@click.argument("scenario")
+@click.argument("scenario", shell_complete=complete_scenario)
 @click.option("--controllers", help="Comma-separated rows (default: the scenario's control.controllers).")
 @click.option("--plot", "plot_file", type=click.Path(dir_okay=False),
               help="Also write the comparison figure (errors against time) to this .png or .pdf.")
@@ -280,14 +378,11 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
 
     Example: tdetsm compare puma --payload 2.15
     """
+    from . import metrics, report, studies
     values, origin = _overrides(**opts)
     names = None
     if controllers:
-        names = [c.strip() for c in controllers.split(",")]
-        bad = [c for c in names if c not in CONTROLLERS]
-        if bad:
-            raise click.BadParameter(f"unknown controller {bad[0]!r} (one of {', '.join(CONTROLLERS)})",
-                                     param_hint="--controllers")
+        names = [check_controller(c.strip(), "--controllers") for c in controllers.split(",")]
     if plot_file and not plot_file.lower().endswith((".png", ".pdf")):
         raise UserInputError(f"--plot {plot_file}: the file must end in .png or .pdf")
     with _busy(as_json, f"simulating {scenario} ..."):
@@ -300,11 +395,16 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     _emit(rep, as_json, report.print_comparison)
     if plot_file and not as_json:
         click.echo(f"figure: {plot_file}")
+    failed = [r for r in rep["rows"] if r["status"] == "failed"]  # a plug-in failed in its run
+    if failed:
+        click.echo(f"tdetsm: error: {failed[0]['message']}", err=True)
+        sys.exit(2)
 
 
 @cli.command("tune")
-@click.argument("target")
-@click.option("--robot", help="With a scenario TARGET: its robot (a name from `tdetsm robots` or a .urdf).")
+@click.argument("target", shell_complete=complete_target)
+@click.option("--robot", shell_complete=complete_robot,
+              help="With a scenario TARGET: its robot (a name from `tdetsm robots` or a .urdf).")
 @click.option("--wn", type=float, default=10.0, show_default=True, help="Natural frequency of the target error dynamics, rad/s.")
 @click.option("--zeta", type=float, default=1.0, show_default=True, help="Damping ratio of the target error dynamics.")
 @click.option("--write", "write_file", type=click.Path(dir_okay=False),
@@ -320,8 +420,8 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
 
     Example: tdetsm tune ur5 --write ur5-track.toml
     """
+    from . import report, studies
     from . import tune as tuning
-    from .robots import ERD_ARMS
     values, origin = {}, {}
     scenario = target
     if target in known_robots() or target in ERD_ARMS or target.endswith(".urdf"):
@@ -346,7 +446,7 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
     if as_json:
         click.echo(json.dumps(rep))
         return
-    report.print_tune(rep, Console())
+    report.print_tune(rep, _console())
     click.echo(tuning.toml_snippet(rep))
     if write_file:
         click.echo(f"saved: {write_file}")
@@ -371,14 +471,15 @@ def plot(paths, kind, param, output):
 
 
 @cli.command()
-@click.argument("scenario")
+@click.argument("scenario", shell_complete=complete_scenario)
 @click.option("--gamma", "gamma_values", metavar="VALUES", help="gamma values: START:STOP:STEP or a list 0,0.2,0.4.")
 @click.option("--beta", "beta_values", metavar="VALUES", help="beta values (one for every joint).")
 @click.option("--m-bar", "m_bar_values", metavar="VALUES", help="Scales of the scenario's M_bar.")
-@click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm", show_default=True)
+@click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True)
 @click.option("--duration", type=float, help="Trajectory time to simulate, s.")
 @click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only).")
-@click.option("--robot", help="Robot: a name from `tdetsm robots` or a .urdf path (sets robot.urdf).")
+@click.option("--robot", shell_complete=complete_robot,
+              help="Robot: a name from `tdetsm robots` or a .urdf path (sets robot.urdf).")
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duration, payload, robot,
@@ -389,6 +490,7 @@ def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duratio
 
     Example: tdetsm sweep scara-circle --gamma 0:1:0.1
     """
+    from . import report, studies
     given = [(n, v) for n, v in (("gamma", gamma_values), ("beta", beta_values), ("m-bar", m_bar_values)) if v]
     if len(given) != 1:
         raise click.UsageError("give exactly one of --gamma, --beta, --m-bar")
@@ -402,7 +504,7 @@ def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duratio
 
 
 @cli.command()
-@click.argument("scenario")
+@click.argument("scenario", shell_complete=complete_scenario)
 @click.option("--max-evals", type=click.IntRange(min=2, max=500), default=40, show_default=True,
               help="Most Hsia runs the fit may take.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
@@ -411,12 +513,13 @@ def calibrate(scenario, max_evals, as_json):
 
     Example: tdetsm calibrate puma
     """
+    from . import report, studies
     with _busy(as_json, f"fitting the friction of {scenario} to the paper's Hsia row ..."):
         rep = studies.calibrate(scenario, max_evals=max_evals)
     if as_json:
         click.echo(json.dumps(rep))
         return
-    console = Console()
+    console = _console()
     report.print_comparison(rep, console)
     report.print_fit(rep["fit"], console)
 
@@ -431,10 +534,16 @@ def reproduce(workers, as_json):
 
     Example: tdetsm reproduce
     """
+    from . import report, studies
     with _busy(as_json, f"running every table and sweep of the paper on {workers or 'all'} "
                         "worker processes ..."):
         rep = studies.reproduce(workers=workers)
     _emit(rep, as_json, report.print_reproduction)
+
+
+def _console(stderr: bool = False) -> Console:
+    from rich.console import Console  # here: rich takes ~40 ms to import
+    return Console(stderr=stderr)
 
 
 def _emit(rep: dict, as_json: bool, printer) -> None:
@@ -442,14 +551,14 @@ def _emit(rep: dict, as_json: bool, printer) -> None:
     if as_json:
         click.echo(json.dumps(rep))
     else:
-        printer(rep, Console())
+        printer(rep, _console())
 
 
 class _busy:
     """A spinner on stderr while a study runs (quiet with --json or when stderr is no terminal)."""
 
     def __init__(self, quiet: bool, text: str):
-        self.status = None if quiet else Console(stderr=True).status(text)
+        self.status = None if quiet else _console(stderr=True).status(text)
 
     def __enter__(self):
         if self.status is not None:
@@ -463,8 +572,8 @@ class _busy:
 
 
 @cli.command()
-@click.argument("scenarios", nargs=-1)
-@click.option("--controller", "-c", type=click.Choice(list(CONTROLLERS)), default="tsm", show_default=True)
+@click.argument("scenarios", nargs=-1, shell_complete=complete_scenario)
+@click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True)
 @click.option("--duration", type=float, help="Trajectory time to simulate, s (default: each scenario's).")
 @click.option("--batch", "batch_sizes", type=click.IntRange(min=1), multiple=True,
               help="Also time a gamma x beta x seed study of N runs in batches; repeat "
@@ -484,6 +593,9 @@ def bench(scenarios, controller, duration, batch_sizes, scaling, workers, as_jso
 
     Example: tdetsm bench puma sim-two --scaling
     """
+    from . import bench as benchmark
+    from . import report, studies
+    from .scenarios import load_scenario
     if duration is not None and not duration > 0:
         raise UserInputError(f"--duration {duration:g}: must be > 0 s")
     names = list(scenarios) or [n for n, _ in list_scenarios()]
@@ -503,7 +615,7 @@ def bench(scenarios, controller, duration, batch_sizes, scaling, workers, as_jso
     if as_json:
         click.echo(json.dumps(dict(head, cases=rows)))
         return
-    report.print_bench(head, rows, Console())
+    report.print_bench(head, rows, _console())
 
 
 def main(argv: list[str] | None = None) -> None:

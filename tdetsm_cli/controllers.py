@@ -80,22 +80,34 @@ def sig(s: np.ndarray, gamma: np.ndarray) -> np.ndarray:
 
 
 class TDEController:
-    """Eq. (13) and its special cases, for n joints (or a batch: arrays of shape (N, n)).
+    """Eq. (13) and its special cases, for n joints: a controller of the plug-in protocol
+    (``plugins.py``), built from its gains alone.
 
     After each ``step`` the terms of the last torque are available for logging:
     ``n_hat`` (the TDE estimate tau_{t-L} - M_bar qdd_{t-L}, eqs. (11)-(12)), ``injection``
     (M_bar u_0), ``correction`` (M_bar beta sig(s)^gamma, the TSM torque) and ``s``.
+
+    The arithmetic runs joint by joint on Python floats: on arrays of 2 to 7 joints NumPy's
+    per-call cost is most of the time (a step took 12 us, now 4 us on sim-two).  The
+    operations and their order are those of the vector form in the module docstring, and
+    ``|s|^gamma`` is libm's pow, as in the compiled controller (core/controller.hpp).
     """
 
     def __init__(self, gains: Gains):
         self.g = gains
         self._started = False
+        self._gains = [np.asarray(x, dtype=float).tolist()
+                       for x in (gains.m_bar, gains.k_p, gains.k_d, gains.beta, gains.gamma)]
+        L = float(gains.period)
+        a = None if gains.lpf_cutoff is None else float(gains.lpf_cutoff) * L  # alpha' = alpha L
+        self._lpf = None if a is None else (a / (1.0 + a), 1.0 / (1.0 + a))
 
     def reset(self, y0: np.ndarray, tau0: np.ndarray | None = None) -> None:
         """Start from the first measurement y0, the arm assumed at rest before it."""
-        self.y1 = np.array(y0, dtype=float)  # y_{t-L}
-        self.y2 = np.array(y0, dtype=float)  # y_{t-2L}
-        self.tau0 = np.zeros_like(self.y1) if tau0 is None else np.array(tau0, dtype=float)
+        self.y1 = np.array(y0, dtype=float).tolist()  # y_{t-L}
+        self.y2 = list(self.y1)  # y_{t-2L}
+        n = len(self.y1)
+        self.tau0 = [0.0] * n if tau0 is None else np.array(tau0, dtype=float).tolist()
         self._started = False
 
     def step(
@@ -106,36 +118,53 @@ class TDEController:
         qdd_d: np.ndarray,
         tau_prev: np.ndarray | None,
     ) -> np.ndarray:
-        """The torque for this sample.
+        """The torque for this sample, (n,) N m.
 
         y : measured positions, rad.  q_d, qd_d, qdd_d : desired trajectory at this instant.
         tau_prev : the torque applied over the last period (None at the first sample, when the
         start-up torque is used).
         """
-        g = self.g
-        L = g.period
-        if tau_prev is None:
-            tau_prev = self.tau0
-        qdd_past = (y - 2.0 * self.y1 + self.y2) / (L * L)  # (14)
-        e = q_d - y
-        e_dot = qd_d - (y - self.y1) / L
-        if not self._started:
-            self.e0, self.e_dot0 = e, e_dot
-            self.int_e = np.zeros_like(e)
-            self._started = True
+        L = self.g.period
+        LL = L * L
+        half_L = 0.5 * L
+        y, q_d, qd_d, qdd_d = y.tolist(), q_d.tolist(), qd_d.tolist(), qdd_d.tolist()
+        tp = self.tau0 if tau_prev is None else tau_prev.tolist()
+        m_bar, k_p, k_d, beta, gamma = self._gains
+        y1, y2 = self.y1, self.y2
+        first = not self._started
+        if first:
+            self.e0, self.e_dot0, self.int_e = [], [], []
         else:
-            self.int_e = self.int_e + 0.5 * L * (e + self.e_prev)
-        self.e_prev = e
-        s = (e_dot - self.e_dot0) + g.k_d * (e - self.e0) + g.k_p * self.int_e  # (3)
-        u0 = qdd_d + g.k_d * e_dot + g.k_p * e  # (8)
-        v = g.beta * sig(s, g.gamma)  # (7), (9)
-        tau = tau_prev - g.m_bar * qdd_past + g.m_bar * (u0 + v)  # (13)
-        if g.lpf_cutoff is not None:
-            a = g.lpf_cutoff * L  # alpha' = alpha L
-            tau = a / (1.0 + a) * tau + 1.0 / (1.0 + a) * tau_prev  # (35) with (34) as input
-        self.y2, self.y1 = self.y1, y
-        self.s = s
-        self.n_hat = tau_prev - g.m_bar * qdd_past  # (11)-(12)
-        self.injection = g.m_bar * u0
-        self.correction = g.m_bar * v
-        return tau
+            e_prev, int_prev = self.e_prev, self.int_e
+            self.int_e = []
+        e0, e_dot0, int_e = self.e0, self.e_dot0, self.int_e
+        tau, n_hat, injection, correction, s_out, e_out = [], [], [], [], [], []
+        for i in range(len(y)):
+            qdd_past = (y[i] - 2.0 * y1[i] + y2[i]) / LL  # (14)
+            e = q_d[i] - y[i]
+            e_dot = qd_d[i] - (y[i] - y1[i]) / L
+            if first:
+                e0.append(e)
+                e_dot0.append(e_dot)
+                int_e.append(0.0)
+            else:
+                int_e.append(int_prev[i] + half_L * (e + e_prev[i]))  # trapezoidal rule
+            e_out.append(e)
+            s = (e_dot - e_dot0[i]) + k_d[i] * (e - e0[i]) + k_p[i] * int_e[i]  # (3)
+            u0 = qdd_d[i] + k_d[i] * e_dot + k_p[i] * e  # (8)
+            sgn = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else s)  # np.sign
+            v = beta[i] * (abs(s) ** gamma[i] * sgn)  # (7), (9)
+            estimate = tp[i] - m_bar[i] * qdd_past  # (11)-(12)
+            t = estimate + m_bar[i] * (u0 + v)  # (13)
+            if self._lpf is not None:
+                t = self._lpf[0] * t + self._lpf[1] * tp[i]  # (35) with (34) as input
+            tau.append(t)
+            n_hat.append(estimate)
+            injection.append(m_bar[i] * u0)
+            correction.append(m_bar[i] * v)
+            s_out.append(s)
+        self._started = True
+        self.e_prev = e_out
+        self.y2, self.y1 = y1, y
+        self.s, self.n_hat, self.injection, self.correction = s_out, n_hat, injection, correction
+        return np.array(tau)

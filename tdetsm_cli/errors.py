@@ -31,3 +31,10 @@ class SimulationDiverged(TdetsmError):
 
 def _rebuild_diverged(message: str, t: float, joint: int | None) -> SimulationDiverged:
     return SimulationDiverged(message, t=t, joint=joint)
+
+
+class PluginError(UserInputError):
+    """A controller plug-in that cannot be loaded, built or run: its spec and what is wrong.
+
+    Raised inside a run (the plug-in's ``step`` raised, or returned a torque of the wrong shape
+    or not finite), it stops that run; a batch or comparison records it and goes on."""

@@ -5,8 +5,8 @@ The runs are dealt out in chunks, in the batch file's order; each chunk is one b
 never its numbers: a run is deterministic, so the same file and seeds give the same rows on
 any executor and any number of workers.
 
-- ``local`` (default): with the compiled core, the chunks run in this process on ``workers``
-  threads; without it, on ``workers`` processes.
+- ``local`` (default): the chunks run here on ``workers`` workers, threads or processes as
+  ``engines.py`` decides for their runs.
 - ``dask-local``: a ``distributed.LocalCluster`` of ``workers`` processes, started here.
 - ``dask://HOST:PORT``: an existing Dask scheduler; its workers need tdetsm installed.
 """
@@ -15,32 +15,28 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
-
-from . import compiled, store
-from .batch import simulate_batch
+from . import store
 from .batchfile import Run
+from .engines import simulate_batch
 from .errors import UserInputError
-from .scenarios import load_scenario
 
 CHUNK_PER_WORKER = 8  # runs per worker in a local chunk: progress and resume at that grain
 DASK_CHUNK = 4  # runs per Dask task
 
 
-def run_chunk(runs: list[Run], threads: int = 1, keep_results: bool = False) -> list[tuple]:
-    """Run a chunk as one batch: ``(row, result or None)`` per run, in order.
-
-    ``keep_results`` returns the full results (for saving time series), else None.
-    """
-    scenarios = [load_scenario(r.path, r.overrides) for r in runs]
+def run_chunk(runs: list[tuple], threads: int = 1, keep_results: bool = False,
+              workers: str | None = None) -> list[tuple]:
+    """Run a chunk of ``(Run, validated scenario)`` pairs as one batch: ``(row, result or
+    None)`` per run, in order.  ``keep_results`` returns the full results (for saving time
+    series), else None; ``workers`` overrides the worker kind the results record."""
     try:
-        outcomes = simulate_batch([(sc, r.controller, None) for sc, r in zip(scenarios, runs)],
-                                  threads=threads)
+        outcomes = simulate_batch([(sc, r.controller, None) for r, sc in runs], threads=threads)
     except Exception as exc:  # noqa: BLE001 - a failure of the batch is recorded per run
         outcomes = [exc] * len(runs)
     out = []
-    for r, sc, o in zip(runs, scenarios, outcomes):
+    for (r, sc), o in zip(runs, outcomes):
+        if workers and hasattr(o, "workers"):
+            o.workers = workers
         wall = getattr(o, "wall_time", 0.0)
         finished = not isinstance(o, Exception)
         out.append((store.row(r, sc, o, wall), o if (keep_results and finished) else None))
@@ -57,27 +53,18 @@ def _chunks(runs: list[Run], size: int) -> list[list[Run]]:
     return [runs[i:i + size] for i in range(0, len(runs), size)]
 
 
-def execute(runs: list[Run], executor: str = "local", workers: int | None = None,
+def execute(runs: list[tuple], executor: str = "local", workers: int | None = None,
             keep_results: bool = False) -> Iterator[list[tuple]]:
-    """Run ``runs``; yield each chunk's ``(row, result)`` pairs as soon as it is done."""
+    """Run ``(Run, validated scenario)`` pairs; yield each chunk's ``(row, result)`` pairs as
+    soon as it is done."""
     workers = workers or os.cpu_count() or 1
     if not runs:
         return
     if executor == "local":
-        yield from _local(runs, workers, keep_results)
-    else:
-        yield from _dask(runs, executor, workers, keep_results)
-
-
-def _local(runs, workers, keep_results):
-    if compiled.library() is not None or workers == 1:
         for chunk in _chunks(runs, CHUNK_PER_WORKER * workers):
             yield run_chunk(chunk, workers, keep_results)
-        return
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(run_chunk, c, 1, keep_results) for c in _chunks(runs, DASK_CHUNK)]
-        for f in as_completed(futures):
-            yield f.result()
+    else:
+        yield from _dask(runs, executor, workers, keep_results)
 
 
 def _dask(runs, executor, workers, keep_results):
@@ -100,11 +87,10 @@ def _dask(runs, executor, workers, keep_results):
                 raise UserInputError(f"--executor {executor}: no Dask scheduler answers "
                                      f"({exc})") from None
         with client:
-            futures = [client.submit(run_chunk, c, 1, keep_results, pure=False)
+            futures = [client.submit(run_chunk, c, 1, keep_results, "dask", pure=False)
                        for c in _chunks(runs, DASK_CHUNK)]
             for f in dask_completed(futures):
                 yield f.result()
     finally:
         if cluster is not None:
             cluster.close()
-

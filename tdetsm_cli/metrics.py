@@ -42,11 +42,16 @@ def result_row(result: SimulationResult, unit: str) -> dict:
         "tau_rms": _scaled(result.tau_rms(), 1.0),
         "saturation_count": [int(x) for x in result.saturation_count()],
         "wall_time": result.wall_time,
+        "engine": result.engine,
+        "workers": result.workers,
     }
 
 
-def diverged_row(name: str, exc: SimulationDiverged) -> dict:
-    return {"controller": name, "status": "diverged", "message": str(exc), "t": exc.t,
+def diverged_row(name: str, exc: Exception) -> dict:
+    """The row of a run that stopped: diverged (SimulationDiverged), or failed (a plug-in's
+    PluginError)."""
+    return {"controller": name, "status": "diverged" if isinstance(exc, SimulationDiverged) else "failed",
+            "message": str(exc), "t": getattr(exc, "t", None),
             "rms": None, "rms_after_startup": None, "max": None}
 
 
@@ -120,4 +125,4 @@ def controller_label(name: str) -> str:
         "smc": "sliding mode (33)",
         "tsm": "proposed (13)",
         "tsm-lpf": "proposed + LPF (35)",
-    }.get(name, name)
+    }.get(name, name.rpartition(":")[2])  # a plug-in by its class name

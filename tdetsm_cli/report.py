@@ -8,9 +8,8 @@ from __future__ import annotations
 from rich.console import Console
 from rich.table import Table
 
-from .batchfile import show_value
-from .scenarios import UNITS
-from .summary import columns_and_unit
+# The batch and scenario helpers (numpy, Pinocchio) are imported by the printers that use
+# them: `tdetsm robots` prints its table without loading the scenarios.
 
 
 def _fmt(x: float | None, digits: int = 4) -> str:
@@ -227,6 +226,7 @@ def print_reproduction(rep: dict, console: Console) -> None:
 
 def print_run_list(batch, console: Console) -> None:
     """``batch --dry-run``: the expanded runs and how many."""
+    from .batchfile import show_value
     table = Table(title=f"{batch.file}: {len(batch.runs)} runs", caption_justify="left")
     for name in ["#", "run_id", "scenario", "controller", "seed"] + batch.params:
         table.add_column(name, justify="right" if name in ("#", "seed") else "left")
@@ -279,6 +279,8 @@ class batch_progress:
 
 def print_summary(rep: dict, console: Console) -> None:
     """``summarize``: one row per group, mean +- standard deviation over its runs."""
+    from .batchfile import show_value
+    from .summary import columns_and_unit
     cols, unit = columns_and_unit(rep)
     unit = unit or "report units"
     table = Table(title=f"{rep['folder']}: RMS error ({unit}), mean +- sd over the runs of each group",
@@ -301,6 +303,7 @@ def print_summary(rep: dict, console: Console) -> None:
 
 def print_tune(rep: dict, console: Console) -> None:
     """``tune``: the gains per joint and the RMS they give, against Hsia's law."""
+    from .scenarios import UNITS
     scale, unit = (UNITS["mdeg"], "1e-3 deg") if rep["unit"] == "rad" else (UNITS["mm"], "mm")
     table = Table(title=f"{rep['scenario']} on {rep['robot']}: gains by the guideline (Sec. 4.4)",
                   caption=f"K_P = wn^2 = {rep['k_p']:g}, K_D = 2 zeta wn = {rep['k_d']:g}, "

@@ -13,16 +13,20 @@ import contextlib
 import logging
 import os
 import sys
+from typing import TYPE_CHECKING
 from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
-import yourdfpy
 
 logging.getLogger("yourdfpy").setLevel(logging.ERROR)  # its warnings are ours to report, once
 
+from .catalog import ERD_ARMS, erd_arms, erd_root, known_robots  # noqa: F401 (offered here too)
 from .errors import RobotError
 from .paths import resolve, shipped_names
+
+if TYPE_CHECKING:
+    import yourdfpy  # imported by check_urdf: it takes 0.7 s (trimesh, scipy)
 
 
 @dataclass(frozen=True)
@@ -101,51 +105,7 @@ def mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
     return M
 
 
-# Fixed-base arms of example-robot-data: name -> the URDF under its robots/ folder.  Recent
-# releases ship the files without a Python loader; they are found through the installed
-# distribution's file list (``erd_root``).
-ERD_ARMS = {
-    "ur3": "ur_description/urdf/ur3_robot.urdf",
-    "ur5": "ur_description/urdf/ur5_robot.urdf",
-    "ur10": "ur_description/urdf/ur10_robot.urdf",
-    "panda": "panda_description/urdf/panda.urdf",
-    "kinova": "kinova_description/robots/kinova.urdf",
-    "z1": "z1_description/urdf/z1.urdf",
-    "xarm7": "xarm_description/urdf/xarm7.urdf",
-    "so100": "so_arm_description/urdf/so100.urdf",
-    "so101": "so_arm_description/urdf/so101.urdf",
-}
 CONTINUOUS_RANGE = 4.0 * np.pi  # rad: a continuous joint becomes revolute on [-4 pi, 4 pi]
-
-
-def erd_root() -> Path | None:
-    """The installed example-robot-data's ``robots/`` folder, or None."""
-    from importlib import metadata
-    try:
-        dist = metadata.distribution("example-robot-data")
-    except metadata.PackageNotFoundError:
-        return None
-    for f in dist.files or []:
-        parts = Path(str(f)).parts
-        if "example-robot-data" in parts and "robots" in parts:
-            i = parts.index("robots")
-            root = Path(dist.locate_file(Path(*parts[:i + 1])))
-            if root.is_dir():
-                return root
-    return None
-
-
-def erd_arms() -> dict[str, Path]:
-    """The example-robot-data arms present on this machine: name -> URDF."""
-    root = erd_root()
-    if root is None:
-        return {}
-    return {name: root / rel for name, rel in ERD_ARMS.items() if (root / rel).is_file()}
-
-
-def known_robots() -> list[str]:
-    """Names of the robots tdetsm knows: the URDFs in ``urdf/``, then example-robot-data's."""
-    return shipped_names("urdf", ".urdf") + [n for n in ERD_ARMS if n in erd_arms()]
 
 
 def resolve_urdf(name_or_path: str | Path) -> Path:
@@ -182,14 +142,21 @@ def _stderr_silenced():
         os.close(saved)
 
 
-def check_urdf(path: Path) -> yourdfpy.URDF:
-    """Parse and validate a URDF with yourdfpy (meshes are not needed and not loaded)."""
-    try:  # strict XML first: yourdfpy would recover from broken XML, and Pinocchio print to stderr
-        ElementTree.parse(path)
+def _parse_xml(path: Path) -> ElementTree.ElementTree:
+    """The URDF's XML, parsed strictly: yourdfpy would recover from broken XML, and Pinocchio
+    print to stderr."""
+    try:
+        return ElementTree.parse(path)
     except ElementTree.ParseError as exc:
         raise RobotError(f"{path}: not valid XML ({exc})") from None
     except OSError as exc:
         raise RobotError(f"{path}: cannot be read ({exc.strerror})") from None
+
+
+def check_urdf(path: Path) -> yourdfpy.URDF:
+    """Parse and validate a URDF with yourdfpy (meshes are not needed and not loaded)."""
+    _parse_xml(path)
+    import yourdfpy
     try:
         urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
                                   load_collision_meshes=False)
@@ -202,12 +169,12 @@ def check_urdf(path: Path) -> yourdfpy.URDF:
 
 def describe(robot: Robot) -> dict:
     """Links, joints, limits and total mass of a robot, as plain data."""
-    urdf = check_urdf(robot.urdf)
+    links = _parse_xml(robot.urdf).getroot().findall("link")
     masses = [robot.model.inertias[i].mass for i in range(1, robot.model.njoints)]
     return {
         "name": robot.name,
         "urdf": str(robot.urdf),
-        "links": [link.name for link in urdf.robot.links],
+        "links": [link.get("name") for link in links],
         "joints": list(robot.joint_names),
         "effort_limit": robot.effort_limit.tolist(),
         "velocity_limit": robot.velocity_limit.tolist(),
@@ -221,7 +188,7 @@ def describe(robot: Robot) -> dict:
 def _arm_xml(path: Path) -> str:
     """The URDF's text for Pinocchio: continuous joints as revolute on [-4 pi, 4 pi] (the same
     dynamics; q stays one angle per joint), a floating or planar joint refused."""
-    tree = ElementTree.parse(path)
+    tree = _parse_xml(path)
     for joint in tree.getroot().iter("joint"):
         kind = joint.get("type")
         if kind in ("floating", "planar"):
@@ -256,15 +223,20 @@ def _check_inertia(path: Path, model: pin.Model) -> None:
                          "moves no mass: give its child link an inertia, or lock it)")
 
 
-def load_robot(name_or_path: str | Path, *, gravity: float = 9.81, lock=()) -> Robot:
+def load_robot(name_or_path: str | Path, *, gravity: float = 9.81, lock=(), validate: bool = True) -> Robot:
     """Load a robot by name (``"planar_2dof"``, ``"ur5"``) or URDF path.
 
     ``gravity`` is the magnitude in m/s^2 along -z.  ``lock`` names joints held fixed (at 0,
     or at the middle of their range when 0 is outside it) and removed from the model, e.g.
     a gripper's fingers.  Meshes are never loaded: the dynamics need none.
+
+    ``validate=False`` skips yourdfpy's validation (``check_urdf``; importing yourdfpy takes
+    0.7 s), for ``tdetsm robots``' listing of the robots tdetsm knows.  The XML is parsed
+    strictly either way, and Pinocchio parses the URDF.
     """
     path = resolve_urdf(name_or_path)
-    check_urdf(path)
+    if validate:
+        check_urdf(path)
     xml = _arm_xml(path)
     try:
         with _stderr_silenced():  # urdfdom prints its own parse errors; ours is one line

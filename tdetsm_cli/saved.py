@@ -8,7 +8,8 @@
     DIR/summary.csv   one row: the batch results columns (``store.py``)
     DIR/run.json      how to run it again: the scenario file and overrides, the fully
                       resolved scenario tables, controller, seed, and the versions of tdetsm,
-                      Pinocchio, NumPy and Python, and the engine that ran it
+                      Pinocchio, NumPy and Python, and the engine and the kind of worker
+                      that ran it (``engines.py``)
 
 ``rerun(DIR)`` builds the scenario from the resolved tables (not from the file, which may
 have changed since), runs it again and compares every array bit for bit.
@@ -24,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import compiled, store
+from . import store
 from .batchfile import Run
 from .errors import UserInputError
 from .scenarios import Scenario, scenario_from_raw
@@ -42,7 +43,6 @@ def versions() -> dict:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
             out[dist] = None
-    out["engine"] = "compiled" if compiled.library() is not None else "python"
     return out
 
 
@@ -65,7 +65,8 @@ def save_run(folder: str | Path, sc: Scenario, result: SimulationResult, run: Ru
             "controller": run.controller, "seed": run.seed, "params": run.params,
             "run_id": run.run_id, "unit": sc.unit, "space": sc.output.space,
             "columns": list(sc.output.columns), "joints": list(sc.robot.joint_names),
-            "resolved": sc.raw, "versions": versions()}
+            "resolved": sc.raw, "engine": result.engine, "workers": result.workers,
+            "versions": versions()}
     (folder / "run.json").write_text(json.dumps(meta, indent=1, default=_plain) + "\n")
     return folder
 
@@ -94,10 +95,12 @@ def rerun(folder: str | Path) -> dict:
     """Run a saved run again; {"identical": bool, "max_difference": {array: float}}."""
     meta, arrays = load_run(folder)
     sc = scenario_from_raw(meta["scenario_file"], meta["resolved"])
-    result = simulate(sc, meta["controller"], seed=meta["seed"])
+    result = simulate(sc, meta["controller"], seed=meta["seed"],
+                      engine=meta.get("engine") or "auto")
     diff = {}
     for name in SERIES:
         a, b = arrays[name], getattr(result, name)
         diff[name] = 0.0 if np.array_equal(a, b) else float(np.max(np.abs(a.astype(float) - b.astype(float))))
     return {"folder": str(folder), "identical": all(v == 0.0 for v in diff.values()),
-            "max_difference": diff, "saved_with": meta["versions"], "now": versions()}
+            "max_difference": diff, "engine": result.engine, "workers": result.workers,
+            "saved_with": meta["versions"], "now": versions()}

@@ -13,7 +13,6 @@ child's values win; a table whose ``kind`` the child changes (a trajectory) is r
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,12 +20,14 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from .catalog import list_scenarios, scenario_names  # noqa: F401 (the API offers them here too)
+from .catalog import merge, read_merged, read_toml, resolve_scenario
 from .controllers import CONTROLLERS, Gains
 from .disturbance import Constant, Disturbance, Sine, Spring
-from .errors import RobotError, ScenarioError
+from .errors import RobotError, ScenarioError, UserInputError
 from .eventplant import AUTO_RATE, MAX_SUBSTEPS, RK4_LIMIT, viscous_rate
 from .friction import JointFriction
-from .paths import data_dir, resolve, shipped_names
+from .paths import data_dir
 from .robots import Robot, load_robot, with_armature, with_payload
 from .sensors import Encoder, encoder_resolution
 from .trajectories import DecayingSine, LuChaotic, PlanarCircle, QuinticSegments
@@ -81,6 +82,7 @@ class Scenario:
     output: "Output" = None  # the space errors are reported in
     payload: float = 0.0  # kg at robot.payload_frame, in the plant only
     integrator: str = "rk4-events"  # "rk4-events" (eventplant.py) or "moreau" (first order, plant.py)
+    options: dict = field(default_factory=dict)  # control.options: a plug-in controller's options
 
     @property
     def n(self) -> int:
@@ -93,73 +95,11 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------------------------
-# Finding and reading files
-
-
-def scenario_names() -> list[str]:
-    return shipped_names("scenarios", ".toml")
-
-
-def list_scenarios() -> list[tuple[str, str]]:
-    """(name, one-line description) of every shipped scenario."""
-    out = []
-    for name in scenario_names():
-        path = data_dir("scenarios") / f"{name}.toml"
-        try:
-            raw = _read_merged(path, set())
-            desc = str(raw.get("description", ""))
-        except ScenarioError as exc:
-            desc = f"(invalid: {exc})"
-        out.append((name, desc))
-    return out
-
-
-def resolve_scenario(name_or_path: str | Path) -> Path:
-    return resolve("scenarios", name_or_path, ".toml", ScenarioError)
-
-
-def _read_toml(path: Path) -> dict:
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot be read ({exc.strerror})") from None
-
-
-def _merge(base: dict, child: dict) -> dict:
-    """Child over base, table by table; a table whose ``kind`` changes is replaced whole."""
-    out = dict(base)
-    for key, value in child.items():
-        if (isinstance(value, dict) and isinstance(out.get(key), dict)
-                and value.get("kind", out[key].get("kind")) == out[key].get("kind")):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
-def _read_merged(path: Path, seen: set) -> dict:
-    raw = _read_toml(path)
-    parent = raw.pop("extends", None)
-    if parent is None:
-        return raw
-    if not isinstance(parent, str):
-        raise ScenarioError(f"{path}: extends: must be a scenario name or path, got {parent!r}")
-    try:
-        parent_path = resolve_scenario(parent if not parent.endswith(".toml") else path.parent / parent)
-    except ScenarioError as exc:
-        raise ScenarioError(f"{path}: extends: {exc}") from None
-    key = parent_path.resolve()
-    if key in seen:
-        raise ScenarioError(f"{path}: extends: {parent!r} extends itself in a loop")
-    seen.add(key)
-    return _merge(_read_merged(parent_path, seen), raw)
+# Finding and reading the files: catalog.py (numpy-free, for `tdetsm list`); overrides here
 
 
 def _apply_overrides(raw: dict, overrides: dict[str, Any]) -> dict:
-    raw = _merge(raw, {})
+    raw = merge(raw, {})
     for dotted, value in overrides.items():
         keys = dotted.split(".")
         table = raw
@@ -298,7 +238,7 @@ def load_scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = N
     passes ``{"control.gamma": "--gamma"}``) so that errors point at the option.
     """
     path = resolve_scenario(name_or_path)
-    raw = _read_merged(path, {path.resolve()})
+    raw = read_merged(path, {path.resolve()})
     raw = _apply_overrides(raw, overrides or {})
     origin = dict(origin or {})
     return _build(path, raw, origin)
@@ -307,7 +247,7 @@ def load_scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = N
 def scenario_from_raw(path: str | Path, raw: dict) -> Scenario:
     """A scenario from its merged, overridden tables (``Scenario.raw``, as a saved run keeps
     them); ``path`` is the file it came from (relative URDF paths resolve from there)."""
-    return _build(Path(path), _merge(raw, {}), {})
+    return _build(Path(path), merge(raw, {}), {})
 
 
 def _label(path: Path) -> Path:
@@ -375,11 +315,19 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     if not (isinstance(controllers, list) and controllers and all(isinstance(c, str) for c in controllers)):
         raise ct.fail("controllers", f"must be a non-empty list of names, got {_show(controllers)}")
     for c in controllers:
-        if c not in CONTROLLERS:
-            raise ct.fail("controllers", f"unknown controller {c!r} (one of {', '.join(CONTROLLERS)})")
+        if c not in CONTROLLERS:  # a plug-in: it must load (plugins.py)
+            from .plugins import resolve
+            try:
+                resolve(c)
+            except UserInputError as exc:
+                raise ct.fail("controllers", str(exc)) from None
     if "tsm-lpf" in controllers and gains.lpf_cutoff is None:
         raise ct.fail("lpf_cutoff", "missing: needed by the tsm-lpf controller")
-    proposed = ct.string("proposed", "tsm", choices=list(CONTROLLERS))
+    proposed = ct.string("proposed", "tsm", choices=sorted(set(CONTROLLERS) | set(controllers)))
+    # options of plug-in controllers (plugins.py): handed to the plug-in by parameter name
+    options = ct.get("options", {})
+    if not isinstance(options, dict):
+        raise ct.fail("options", f"must be a table of a plug-in controller's options, got {_show(options)}")
     ct.done()
 
     # plant
@@ -531,7 +479,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         gains=gains, controllers=tuple(controllers), proposed=proposed, trajectory=trajectory,
         duration=duration, plant_step=step, hold=hold, seed=seed, unit=unit,
         settle_time=settle_time, divergence_error=divergence_error, paper=paper, raw=raw,
-        output=output, payload=payload, integrator=integrator,
+        output=output, payload=payload, integrator=integrator, options=options,
     )
 
 
@@ -567,7 +515,7 @@ def _use_tuned(ct: _Table, path: Path, name: str, robot: Robot, urdf: str) -> No
     if not wanted:
         return
     candidates = [path.parent / "gains" / f"{name}.toml", data_dir("scenarios") / "gains" / f"{name}.toml"]
-    table = next((_read_toml(c) for c in candidates if c.is_file()), None)
+    table = next((read_toml(c) for c in candidates if c.is_file()), None)
     entry = (table or {}).get(robot.name)
     if not isinstance(entry, dict):
         raise ct.fail(wanted[0], f"\"tuned\": no tuned gains for robot {robot.name!r} in "

@@ -9,10 +9,13 @@
 Errors are the true tracking errors q_d(t_k) - q(t_k) at the control instants (the plant's
 position, not the measurement).
 
-The loop runs in the compiled core (``core/plant.cpp`` via ``compiled.py``) where it can be
-built; ``run_python`` below is the same loop in Python, the reference the core mirrors
-and the fallback where it cannot (tests/test_compiled.py compares the two).  The sensor noise
-of a run is drawn up front (``Encoder.draw_noise``), so both see the same numbers.
+The loop is split around the controller: ``loop.sense()`` checks the state and measures,
+``loop.actuate(tau)`` saturates, holds the torque over the period and logs.  ``drive`` below
+steps any controller object between the two, over the compiled loop (``_core.Loop``, the
+compiled plant) or its Python reference (``PyLoop``, the Python plant).  A built-in
+controller runs the same loop wholly in the compiled core (``_core.ClosedLoop``).  Which of
+these runs a case is decided in ``engines.py``.  The sensor noise of a run is drawn up front
+(``Encoder.draw_noise``), so every engine sees the same numbers.
 """
 
 from __future__ import annotations
@@ -24,8 +27,8 @@ import numpy as np
 import pinocchio as pin
 
 from . import compiled
-from .controllers import CONTROLLERS, TDEController, gains_for
-from .errors import ScenarioError, SimulationDiverged, UserInputError
+from .controllers import TDEController, gains_for
+from .errors import PluginError, ScenarioError, SimulationDiverged, UserInputError
 from .friction import FrictionSolveError
 from .eventplant import EventPlant
 from .plant import Plant
@@ -49,6 +52,8 @@ class SimulationResult:
     q_d - q (rad), or the frame's world position from forward kinematics of q_d minus that of
     q (m).  ``rms`` and ``max_error`` measure ``error``.
     payload : kg carried at the end effector in the plant.
+    engine, workers : the engine that ran it and the kind of worker it ran on (engines.py).
+    n_hat, injection, correction, s are NaN for a plug-in controller without those terms.
     """
 
     scenario: str
@@ -76,6 +81,8 @@ class SimulationResult:
     payload: float = 0.0
     wall_time: float = 0.0
     timings: dict = field(default_factory=dict)
+    engine: str = ""  # what ran it: compiled, compiled-plant or python (engines.py)
+    workers: str = ""  # where: main, threads or processes (engines.py), dask (executors.py)
 
     @property
     def e(self) -> np.ndarray:
@@ -139,72 +146,111 @@ def control_instants(scenario: Scenario) -> np.ndarray:
     return -scenario.hold + L * np.arange(k_end + 1)
 
 
-def simulate(scenario: Scenario, controller: str = "tsm", *, seed: int | None = None,
+def simulate(scenario: Scenario, controller="tsm", *, seed: int | None = None,
              profile: bool = False, engine: str = "auto") -> SimulationResult:
-    """Run one scenario with one controller of the family.
+    """Run one scenario with one controller.
+
+    ``controller`` is a name of the built-in family (``"tsm"``, ``"hsia"``, ...), a plug-in
+    spec (``"my_law.py:MyLaw"``, ``"package.module:Class"`` or an installed plug-in's name,
+    see ``plugins.py``), or any object with the controller protocol's ``reset`` and ``step``.
 
     ``seed`` (default: the scenario's ``run.seed``) seeds the sensor noise: the same scenario,
     controller and seed give the same arrays, bit for bit.  ``profile`` records where the
     wall time goes (``result.timings``: dynamics, friction events, controller, sensor,
     bookkeeping, in s), at some cost in speed.
 
-    The default integrator runs in the compiled core (``compiled.py``) where it can be built,
-    else in Python (``eventplant.py``); ``plant.integrator = "moreau"`` runs in Python.
-    ``engine = "python"`` runs the Python implementation in any case (to cross-check).
+    ``engine`` (``engines.py`` decides): "auto" runs a built-in controller wholly in the
+    compiled core and any other controller in this loop over the compiled plant;
+    "compiled-plant" runs the built-ins' Python controller over the compiled plant too;
+    "python" runs the Python implementation throughout (the reference).  Where the compiled
+    plant cannot go (``plant.integrator = "moreau"``, a joint type it does not take), the
+    Python implementation runs.  ``result.engine`` says which ran.
 
     Raises ``SimulationDiverged`` when the state turns non-finite or the error passes the
-    scenario's ``report.divergence_error``.
+    scenario's ``report.divergence_error``, and ``PluginError`` when a plug-in fails.
     """
-    outcome = Prepared(scenario, controller, seed, profile, engine)
-    if outcome.compiled:
-        compiled.run([outcome.core])
-        result = outcome.finish(profile)
-    else:
-        result = run_python(outcome, profile)
-    if isinstance(result, SimulationDiverged):
-        raise result
-    return result
+    from .engines import simulate_batch
+    outcome = simulate_batch([(scenario, controller, seed)], 1, profile=profile, engine=engine)[0]
+    if isinstance(outcome, Exception):
+        raise outcome
+    return outcome
 
 
 class Prepared:
-    """One run set up: validated controller, gains, time grid, reference and sensor noise;
-    with ``core``, the compiled core's arguments when the run goes there."""
+    """One run set up: the controller resolved (and a plug-in built, so that its options are
+    checked before anything runs), the gains, time grid, reference and sensor noise, and the
+    engine that will run it."""
 
-    def __init__(self, sc: Scenario, controller: str, seed: int | None, profile: bool = False,
+    def __init__(self, sc: Scenario, controller, seed: int | None, profile: bool = False,
                  engine: str = "auto"):
+        from . import engines, plugins
         self.start = time.perf_counter()
-        if controller not in CONTROLLERS:
-            raise UserInputError(f"unknown controller {controller!r}: one of {', '.join(CONTROLLERS)}")
-        if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
-            raise ScenarioError(f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it")
-        self.sc, self.controller = sc, controller
-        self.gains = gains_for(controller, sc.gains)
+        self.sc, self.profile = sc, profile
+        self.gains = self.plugin = self.instance = None
+        if isinstance(controller, str):
+            self.label = controller
+            if plugins.is_builtin(controller):
+                if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
+                    raise ScenarioError(f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf "
+                                        "controller needs it")
+                self.gains = gains_for(controller, sc.gains)
+            else:
+                self.plugin = plugins.resolve(controller)
+                self.instance = plugins.build(self.plugin, sc)
+        else:
+            missing = [m for m in ("reset", "step") if not callable(getattr(controller, m, None))]
+            if missing:
+                raise UserInputError(f"controller {controller!r}: does not meet the controller "
+                                     f"protocol: no method {' or '.join(missing)}")
+            self.label = str(getattr(controller, "name", type(controller).__name__))
+            self.instance = controller
+        self.spec = None if self.gains is not None else self.label  # what errors name
         self.t = control_instants(sc)
         self.reference = sc.trajectory.sample(self.t)
         rng = np.random.default_rng(sc.seed if seed is None else seed)
         self.noise = sc.encoder.draw_noise(rng, self.t.shape[0], sc.n)
-        if engine not in ("auto", "python"):
-            raise UserInputError(f"unknown engine {engine!r}: auto or python")
-        self.compiled = (engine == "auto" and sc.integrator == "rk4-events"
-                         and compiled.engine_for(sc.robot))
-        self.core = (compiled.CoreRun(sc, self.gains, self.t, self.reference, self.noise, profile)
-                     if self.compiled else None)
+        self.engine = engines.choose(sc, self.gains is not None, engine)
 
-    def finish(self, profile: bool = False) -> SimulationResult | SimulationDiverged:
-        """The result of the compiled run (or its divergence)."""
-        spec, sc = self.core.spec, self.sc
-        if spec.status:
-            return diverged(sc, compiled.STATUS[spec.status], self.t[spec.fail_k],
-                            spec.fail_joint, spec.fail_value)
-        timings = {}
-        if profile:
-            timings = {"dynamics": spec.time_plant, "friction": spec.time_events,
-                       "controller": spec.time_controller, "sensor": spec.time_sensor,
-                       "bookkeeping": spec.time_log}
-        log = self.core.out
-        saturated = self.core.saturated.astype(bool)
-        self.core = None  # the arrays now belong to the result
-        return make_result(sc, self.controller, self.t, self.reference, log, saturated,
+    def controller(self):
+        """The controller object the Python driver steps."""
+        return self.instance if self.instance is not None else TDEController(self.gains)
+
+    def loop(self):
+        """The loop the Python driver steps: the compiled one, or the Python reference."""
+        if self.engine == "python":
+            return PyLoop(self.sc, self.t, self.reference, self.noise, self.profile)
+        return compiled.loop(self.sc, self.t, self.reference, self.noise, self.profile)
+
+    def closed_loop(self):
+        """The whole run in the compiled core: its Loop closed by the compiled controller."""
+        loop = compiled.loop(self.sc, self.t, self.reference, self.noise, self.profile)
+        return compiled._core.ClosedLoop(loop, compiled.tde_controller(self.gains))
+
+    def run(self) -> SimulationResult | SimulationDiverged:
+        """Run with the Python driver (``drive``); the result or the divergence."""
+        loop, ctrl = self.loop(), self.controller()
+        terms, t_ctrl = drive(loop, ctrl, self.reference, self.spec, self.t, self.profile)
+        return self._finish(loop, terms, t_ctrl)
+
+    def finish(self, closed) -> SimulationResult | SimulationDiverged:
+        """The result of a compiled ClosedLoop run by ``_core.run_batch``."""
+        terms = closed.terms() if closed.loop.status == 0 else None
+        return self._finish(closed.loop, terms, closed.time_controller)
+
+    def _finish(self, loop, terms, t_ctrl) -> SimulationResult | SimulationDiverged:
+        sc = self.sc
+        if loop.status:
+            kind = compiled.STATUS[loop.status]
+            tk = self.t[loop.fail_k]
+            if kind == "torque" and self.spec is not None:
+                raise_plugin(self.spec, f"step returned a torque that is not finite at "
+                             f"t = {tk:.4f} s on joint {loop.fail_joint + 1}")
+            return diverged(sc, kind, tk, loop.fail_joint, loop.fail_value)
+        log = loop.log()
+        saturated = log.pop("saturated")
+        log.update(terms)
+        timings = dict(loop.timings, controller=t_ctrl) if self.profile else {}
+        return make_result(sc, self.label, self.t, self.reference, log, saturated,
                            time.perf_counter() - self.start, timings)
 
 
@@ -223,82 +269,152 @@ def diverged(sc: Scenario, kind: str, tk: float, j: int, value: float) -> Simula
     if kind == "friction":
         return SimulationDiverged(f"stopped at t = {tk:.4f} s: the friction impulse found no "
                                   "consistent stick/slip modes", t=tk, joint=None)
-    raise RuntimeError(f"the compiled core could not build the model of {sc.robot.urdf}")
+    raise ValueError(f"unknown divergence kind {kind!r}")
 
 
-def run_python(run: Prepared, profile: bool) -> SimulationResult | SimulationDiverged:
-    """The loop of the module docstring in Python (the reference the compiled core mirrors)."""
-    sc = run.sc
-    robot = sc.robot
-    n = robot.n
-    ctrl = TDEController(run.gains)
-    make_plant = EventPlant if sc.integrator == "rk4-events" else Plant
-    plant = make_plant(robot, sc.friction, sc.disturbance, sc.plant_step)
-    t = run.t
-    K = t.shape[0]
-    q_des, qd_des, qdd_des = run.reference
-    plant.reset(np.array(sc.trajectory.start, dtype=float), np.zeros(n), t[0])
-    steps = sc.substeps
-    limit = sc.torque_limit
-    nle_data = robot.model.createData()
-    noise = run.noise
+def raise_plugin(spec: str, what: str):
+    raise PluginError(f"controller {spec!r}: {what}")
 
-    log = {k: np.zeros((K, n)) for k in LOGGED}
-    saturated = np.zeros((K, n), dtype=bool)
-    timings = {"plant": 0.0, "controller": 0.0, "sensor": 0.0, "bookkeeping": 0.0}
-    plant.profile = profile
+
+def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool = False):
+    """The loop of the module docstring with a controller object: sense, step, actuate.
+
+    ``loop`` is a ``_core.Loop`` (the compiled plant) or a ``PyLoop``; ``spec`` names a
+    plug-in (None for the built-in controller), whose failures are raised as PluginError.
+    Returns the controller's logged terms (NaN where it has none) and its time, s."""
+    n = loop.n
+    rows = [list(r) for r in reference]  # rows of a list: cheaper to index than an array's
+    q_des, qd_des, qdd_des = rows
+    tau_prev = np.zeros(n)  # tau0: the start-up torque (a cold start)
+    logged = {name: [] for name in TERMS}
+    has_terms = None
     clock = time.perf_counter
-
-    tau_prev = None
-    for k in range(K):
-        tk = t[k]
-        q, v = plant.q, plant.v
-        bad = _check(sc, tk, q, v, q_des[k])
-        if bad:
-            return bad
+    t_ctrl = 0.0
+    while (y := loop.sense()) is not None:
+        k = loop.k
         c0 = clock() if profile else 0.0
-        y = sc.encoder.measure(q, None if noise is None else noise[k])
-        if k == 0:
-            ctrl.reset(y)
-        c1 = clock() if profile else 0.0
-        tau_cmd = ctrl.step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
-        if not np.all(np.isfinite(tau_cmd)):
-            return diverged(sc, "torque", tk, int(np.argmin(np.isfinite(tau_cmd))), np.nan)
-        tau = np.clip(tau_cmd, -limit, limit)
-        c2 = clock() if profile else 0.0
         try:
-            period = plant.advance(tau, steps)
+            if k == 0:
+                ctrl.reset(y, tau_prev)
+            tau_cmd = ctrl.step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
+        except Exception as exc:  # noqa: BLE001 - a plug-in's failure, named; ours propagate
+            if spec is None:
+                raise
+            raise_plugin(spec, f"{'reset' if k == 0 and has_terms is None else 'step'} raised "
+                         f"at t = {t[k]:.4f} s: {type(exc).__name__}: {exc}")
+        if spec is not None:
+            tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
+            if tau_cmd.shape != (n,):
+                raise_plugin(spec, f"step returned a torque of shape {tau_cmd.shape} at "
+                             f"t = {t[k]:.4f} s; expected ({n},), one per joint")
+        if profile:
+            t_ctrl += clock() - c0
+        tau = loop.actuate(tau_cmd)
+        if tau is None:
+            break
+        if has_terms is None:
+            has_terms = all(hasattr(ctrl, name) for name in TERMS)
+        if has_terms:
+            for name, values in logged.items():
+                values.append(getattr(ctrl, name))
+        tau_prev = tau
+    K = len(rows[0])
+    terms = {}
+    for name, values in logged.items():
+        terms[name] = np.full((K, n), np.nan)
+        if values:
+            terms[name][:len(values)] = values
+    return terms, t_ctrl
+
+
+TERMS = ("n_hat", "injection", "correction", "s")
+
+
+class PyLoop:
+    """The Python reference of ``_core.Loop`` (core/plant.cpp): the same sense / actuate over
+    the Python plant (``eventplant.py``, or ``plant.py``'s Moreau scheme)."""
+
+    def __init__(self, sc: Scenario, t, reference, noise, profile: bool = False):
+        self.sc, self.t, self.noise, self.profile = sc, t, noise, profile
+        robot = sc.robot
+        self.n = n = robot.n
+        self.K = t.shape[0]
+        self.k = 0
+        self.status, self.fail_k, self.fail_joint, self.fail_value = 0, -1, -1, 0.0
+        self.q_des = reference[0]
+        make_plant = EventPlant if sc.integrator == "rk4-events" else Plant
+        self.plant = make_plant(robot, sc.friction, sc.disturbance, sc.plant_step)
+        self.plant.reset(np.array(sc.trajectory.start, dtype=float), np.zeros(n), t[0])
+        self.plant.profile = profile
+        self.nle_data = robot.model.createData()
+        self._log = {k: np.zeros((self.K, n)) for k in ("q", "qd", "y", "tau_cmd", "tau", "soft", "hard")}
+        self._saturated = np.zeros((self.K, n), dtype=bool)
+        self.times = {"sensor": 0.0, "plant": 0.0, "bookkeeping": 0.0}
+        self._codes = {name: code for code, name in compiled.STATUS.items()}
+
+    def _fail(self, kind: str, joint: int, value: float) -> None:
+        self.status, self.fail_k = self._codes[kind], self.k
+        self.fail_joint, self.fail_value = joint, value
+        self.K = self.k
+        return None
+
+    def sense(self):
+        if self.k >= self.K:
+            return None
+        c0 = time.perf_counter() if self.profile else 0.0
+        k, q, v = self.k, self.plant.q, self.plant.v
+        finite = np.isfinite(q) & np.isfinite(v)
+        if not finite.all():
+            return self._fail("state", int(np.argmin(finite)), np.nan)
+        err = np.abs(self.q_des[k] - q)
+        j = int(np.argmax(err))
+        if err[j] > self.sc.divergence_error:
+            return self._fail("error", j, err[j])
+        self.q_k, self.v_k = q, v
+        y = self.sc.encoder.measure(q, None if self.noise is None else self.noise[k])
+        self._log["y"][k] = y
+        if self.profile:
+            self.times["sensor"] += time.perf_counter() - c0
+        return y
+
+    def actuate(self, tau_cmd):
+        c0 = time.perf_counter() if self.profile else 0.0
+        sc, k = self.sc, self.k
+        finite = np.isfinite(tau_cmd)
+        if not finite.all():
+            return self._fail("torque", int(np.argmin(finite)), np.nan)
+        tau = np.clip(tau_cmd, -sc.torque_limit, sc.torque_limit)
+        try:
+            period = self.plant.advance(tau, sc.substeps)
         except FrictionSolveError:
-            return diverged(sc, "friction", tk, -1, np.nan)
-        c3 = clock() if profile else 0.0
-        log["q"][k] = q
-        log["qd"][k] = v
-        log["y"][k] = y
+            return self._fail("friction", -1, np.nan)
+        c1 = time.perf_counter() if self.profile else 0.0
+        log = self._log
+        log["q"][k] = self.q_k
+        log["qd"][k] = self.v_k
         log["tau_cmd"][k] = tau_cmd
         log["tau"][k] = tau
-        log["n_hat"][k] = ctrl.n_hat
-        log["injection"][k] = ctrl.injection
-        log["correction"][k] = ctrl.correction
-        log["s"][k] = ctrl.s
-        log["soft"][k] = soft_terms(sc, robot.model, nle_data, tk, q, v)
+        log["soft"][k] = soft_terms(sc, sc.robot.model, self.nle_data, self.t[k], self.q_k, self.v_k)
         log["hard"][k] = period.dry
-        saturated[k] = tau != tau_cmd
-        tau_prev = tau
-        if profile:
-            c4 = clock()
-            timings["sensor"] += c1 - c0
-            timings["controller"] += c2 - c1
-            timings["plant"] += c3 - c2
-            timings["bookkeeping"] += c4 - c3
-    if profile:
+        self._saturated[k] = tau != tau_cmd
+        self.k += 1
+        if self.profile:
+            self.times["plant"] += c1 - c0
+            self.times["bookkeeping"] += time.perf_counter() - c1
+        return tau
+
+    def log(self) -> dict:
+        out = {k: v[:self.K] for k, v in self._log.items()}
+        out["saturated"] = self._saturated[:self.K]
+        return out
+
+    @property
+    def timings(self) -> dict:
         # the plant's share splits into the dynamics (disturbance, ABA, CRBA) and the friction
         # solve; what is left of it is the plant loop's own bookkeeping
-        plant_total = timings.pop("plant")
-        timings["dynamics"] = plant.timings["dynamics"]
-        timings["friction"] = plant.timings["friction"]
-        timings["bookkeeping"] += plant_total - timings["dynamics"] - timings["friction"]
-    return make_result(sc, run.controller, t, run.reference, log, saturated,
-                       time.perf_counter() - run.start, timings)
+        p = self.plant.timings
+        return {"sensor": self.times["sensor"], "dynamics": p["dynamics"], "friction": p["friction"],
+                "bookkeeping": self.times["bookkeeping"] + self.times["plant"] - p["dynamics"] - p["friction"]}
 
 
 def soft_terms(sc: Scenario, model, data, tk: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -335,19 +451,6 @@ def frame_positions(output, q: np.ndarray) -> np.ndarray:
         pin.forwardKinematics(model, data, q[k])
         x[k] = pin.updateFramePlacement(model, data, fid).translation[axes]
     return x
-
-
-def _check(sc: Scenario, tk: float, q: np.ndarray, v: np.ndarray,
-           q_d: np.ndarray) -> SimulationDiverged | None:
-    """The divergence of a state that is not finite or too far off, else None."""
-    finite = np.isfinite(q) & np.isfinite(v)
-    if not finite.all():
-        return diverged(sc, "state", tk, int(np.argmin(finite)), np.nan)
-    err = np.abs(q_d - q)
-    j = int(np.argmax(err))
-    if err[j] > sc.divergence_error:
-        return diverged(sc, "error", tk, j, err[j])
-    return None
 
 
 def run_controllers(scenario: Scenario, controllers: list[str] | None = None, *,

@@ -8,16 +8,14 @@ from __future__ import annotations
 
 import math
 import os
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
 
-from . import compiled, metrics
+from . import metrics
 from .errors import SimulationDiverged, UserInputError
 from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
-from .batch import simulate_batch
+from .engines import simulate_batch
 from .simulation import SimulationResult, simulate
 
 SWEEP_PARAMS = {
@@ -58,32 +56,18 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
-def _run_task(task: tuple) -> SimulationResult | SimulationDiverged:
-    path, overrides, controller = task
-    try:
-        return simulate(load_scenario(path, overrides), controller)
-    except SimulationDiverged as exc:
-        return exc
-
-
 def run_tasks(tasks: list[tuple], workers: int | None = None) -> list:
-    """Run (scenario path, overrides, controller) tasks on ``workers`` cores; results in order.
-
-    With the compiled core, the tasks are one batch (``batch.py``) on ``workers``
-    threads; without it, they go one by one to ``workers`` processes.  Each run's numbers are
-    the same whatever the number of workers.  A divergence comes back as its
-    ``SimulationDiverged``.
+    """Run (scenario path, overrides, controller) tasks on ``workers`` workers; results in
+    order.  The scenarios are loaded (validated) here, once, and travel to the workers
+    (``engines.py`` decides which engine and which workers); each run's numbers are the same
+    whatever the number of workers.  A divergence or a failing plug-in comes back as its
+    exception.
     """
     workers = default_workers() if workers is None else workers
     workers = max(1, min(workers, len(tasks)))
-    if not tasks:
-        return []
-    if compiled.library() is not None or workers == 1:
-        cases = [(load_scenario(path, overrides), controller, None)
-                 for path, overrides, controller in tasks]
-        return simulate_batch(cases, threads=workers)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        return list(pool.map(_run_task, tasks))
+    cases = [(load_scenario(path, overrides), controller, None)
+             for path, overrides, controller in tasks]
+    return simulate_batch(cases, threads=workers)
 
 
 ENSEMBLE = 32  # realizations of a convergence ensemble

@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from .batch import simulate_batch
+from .engines import simulate_batch
 from .errors import SimulationDiverged, UserInputError
 from .scenarios import load_scenario
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 from tdetsm_cli import SimulationDiverged, load_scenario, simulate
-from tdetsm_cli.batch import simulate_batch
+from tdetsm_cli.engines import simulate_batch
 
 FIELDS = ("q", "qd", "y", "tau", "tau_cmd", "n_hat", "injection", "correction", "s", "soft",
           "hard", "saturated", "error")

@@ -4,9 +4,13 @@ import json
 import os
 import subprocess
 import sys
+from importlib.metadata import version
 from pathlib import Path
 
 import pytest
+
+import tdetsm_cli
+from tdetsm_cli.scenarios import scenario_names
 
 ENV = {**os.environ, "NO_COLOR": "1", "COLUMNS": "120"}
 
@@ -200,3 +204,67 @@ def test_a_file_that_cannot_be_written_is_one_line_and_exit_2(tmp_path):
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert out.stderr.startswith("tdetsm: error: ") and "plain" in out.stderr
     assert (tmp_path / "plain").read_text() == "a file, not a folder"
+
+
+HEAVY = ("numpy", "pinocchio", "yourdfpy", "scipy", "matplotlib")
+
+
+def imported_after(argv, cwd, env=None):
+    """Which of HEAVY a fresh interpreter holds after importing the CLI and, unless argv is
+    None, running ``tdetsm ARGV`` in that same process."""
+    run = ("" if argv is None else
+           f"try:\n    main({argv!r})\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n")
+    code = (f"import json, sys\nfrom tdetsm_cli.cli import main\n{run}"
+            f"print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=cwd,
+                         env={**ENV, **(env or {})}, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return set(json.loads(out.stdout.splitlines()[-1]))
+
+
+@pytest.mark.parametrize("argv, env, allowed", [
+    (None, None, set()),
+    (["--help"], None, set()),
+    (["--version"], None, set()),
+    (["list"], None, {"numpy"}),  # the controllers' module (their descriptions) imports numpy
+    ([], {"_TDETSM_COMPLETE": "bash_complete", "COMP_WORDS": "tdetsm run sim-two --robot u",
+          "COMP_CWORD": "4"}, set()),
+    (["robots"], None, {"numpy", "pinocchio"}),  # Pinocchio parses the URDFs; yourdfpy is not needed
+])
+def test_the_quick_commands_import_no_heavy_module(tmp_path, argv, env, allowed):
+    """Starting, --help, list and the completion load neither numpy nor Pinocchio, nor yourdfpy
+    (0.7 s with trimesh), scipy or matplotlib; the commands import what they use."""
+    assert imported_after(argv, tmp_path, env) <= allowed
+
+
+def test_version_is_the_installed_distributions(tmp_path):
+    out = tdetsm("--version", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == f"tdetsm {version('tdetsm')}\n"
+    assert version("tdetsm") == tdetsm_cli.__version__  # pyproject.toml and __init__.py agree
+
+
+def complete(words, cwd):
+    """What `tdetsm`'s bash completion offers for the last of ``words``."""
+    exe = Path(sys.executable).with_name("tdetsm")
+    env = {**ENV, "_TDETSM_COMPLETE": "bash_complete", "COMP_WORDS": words,
+           "COMP_CWORD": str(len(words.split()) - 1)}
+    out = subprocess.run([str(exe)], capture_output=True, text=True, cwd=cwd, env=env, timeout=60)
+    assert out.returncode == 0, out.stderr
+    pairs = [line.split(",", 1) for line in out.stdout.splitlines()]
+    assert all(kind == "plain" for kind, _ in pairs), pairs
+    return [value for _, value in pairs]
+
+
+def test_completion_of_a_scenario_gives_the_shipped_names_and_toml_files(tmp_path):
+    (tmp_path / "sim-mine.toml").write_text("")
+    (tmp_path / "sim-notes.txt").write_text("")
+    shipped = [n for n in scenario_names() if n.startswith("sim-")]
+    assert {"sim-one", "sim-two"} <= set(shipped)
+    assert complete("tdetsm run sim-", tmp_path) == shipped + ["sim-mine.toml"]
+    assert complete("tdetsm compare sim-t", tmp_path) == ["sim-two"]
+
+
+def test_completion_of_robot_gives_the_robot_names(tmp_path):
+    assert complete("tdetsm run sim-two --robot u", tmp_path) == ["ur3", "ur5", "ur10"]
+    assert complete("tdetsm tune pu", tmp_path) == ["puma", "puma3"]  # a scenario or a robot

@@ -25,19 +25,26 @@ FORCED_PYTHON = os.environ.get("TDETSM_ENGINE", "").lower() == "python"
 pytestmark = pytest.mark.skipif(FORCED_PYTHON, reason="TDETSM_ENGINE=python")
 
 
-def test_the_core_builds_here():
-    """Where a C++ compiler is (CI, this project's machines), the core must build: a failure
-    to compile is a failure, not a silent fall back to the slow path.  (On a machine without
-    one, run the suite with TDETSM_ENGINE=python.)"""
-    assert compiled.library() is not None, compiled.reason()
+def test_the_core_is_the_installed_extension():
+    """The core is built at install (scikit-build-core): an extension module inside the
+    installed package, loaded without any compiler, and the codes the Python layer uses come
+    from it."""
+    path = Path(compiled._core.__file__)
+    assert path.suffix in (".so", ".pyd") and path.parent.name == "tdetsm_cli"
+    assert compiled.JOINT_TYPES["JointModelRZ"] == 2 and compiled.MAXJ == 12
+    assert compiled.STATUS[0] == "finished" and set(compiled.TERM_KINDS) == {"Spring", "Sine", "Constant"}
 
 
 def test_controller_and_friction_headers_include_no_dynamics():
     """The model-free boundary in C++: the controller (and the friction law it never sees)
-    include only the standard library and each other."""
+    include only the standard library and each other; the interface and the bindings name no
+    dynamics library either (Pinocchio is behind core.hpp's Plant, in plant.cpp alone)."""
     for name in ("controller.hpp", "friction.hpp"):
         includes = re.findall(r'#include\s*[<"]([^>"]+)[>"]', (CORE / name).read_text())
         assert set(includes) <= {"cmath", "vector", "controller.hpp"}, (name, includes)
+    for name in ("core.hpp", "bindings.cpp"):
+        includes = re.findall(r'#include\s*[<"]([^>"]+)[>"]', (CORE / name).read_text())
+        assert not [i for i in includes if "pinocchio" in i or "Eigen" in i], (name, includes)
 
 
 @pytest.mark.parametrize("controller", sorted(CONTROLLERS))
@@ -78,6 +85,7 @@ def test_compiled_run_is_the_python_run(name, over, controller):
     sc = load_scenario(name, over)
     c = simulate(sc, controller)
     p = simulate(sc, controller, engine="python")
+    assert (c.engine, p.engine) == ("compiled", "python")  # each ran where it says
     assert np.abs(c.q - p.q).max() <= 1e-12
     assert np.array_equal(c.qd == 0.0, p.qd == 0.0)
     assert np.array_equal(c.saturated, p.saturated)

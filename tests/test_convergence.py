@@ -11,15 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdetsm_cli import compiled, load_scenario
+from tdetsm_cli import load_scenario
 from tdetsm_cli.studies import ENSEMBLE, ensemble_rms
 
 DATA = json.loads((Path(__file__).parent / "data" / "convergence.json").read_text())
 
 
-@pytest.mark.skipif(compiled.library() is None,
-                    reason="480 runs: needs the compiled core (the Python implementation "
-                           "would take about 25 minutes)")
 @pytest.mark.parametrize("name", sorted(DATA["scenarios"]))
 def test_default_step_is_within_1_percent_of_10x_finer(name):
     ref = DATA["scenarios"][name]

@@ -1,5 +1,6 @@
 """The paper's design guideline as `tdetsm tune` (Section 4.4), and `track` on every robot."""
 
+import os
 import ast
 import json
 import tomllib
@@ -8,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdetsm_cli import compiled, load_scenario, simulate
+from tdetsm_cli import load_scenario, simulate
 from tdetsm_cli.robots import known_robots
 from tdetsm_cli.simulation import SimulationResult
 from tdetsm_cli import tune as tuning
@@ -17,7 +18,7 @@ from test_cli import tdetsm
 
 PANDA = {"robot.urdf": "panda", "robot.lock": ["panda_finger_joint1", "panda_finger_joint2"]}
 # a tuning is some 40 runs per robot: minutes with the compiled core, an hour without it
-needs_core = pytest.mark.skipif(compiled.library() is None,
+needs_core = pytest.mark.skipif(os.environ.get("TDETSM_ENGINE", "").lower() == "python",
                                 reason="tuning runs need the compiled core (too slow in Python)")
 
 

@@ -30,25 +30,30 @@ inline double sgn(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : x); }  //
 struct TDEController {
   Gains g;
   double y1[MAXJ], y2[MAXJ];  // y_{t-L}, y_{t-2L}
+  double tau0[MAXJ];          // the start-up torque, fed back at the first sample
   double e0[MAXJ], e_dot0[MAXJ], int_e[MAXJ], e_prev[MAXJ];
   bool started = false;
   // the terms of the last torque, for logging
   double n_hat[MAXJ], injection[MAXJ], correction[MAXJ], s[MAXJ];
 
-  // Start from the first measurement y0, the arm assumed at rest before it.
-  void reset(const double* y0) {
-    for (int i = 0; i < g.n; ++i) y1[i] = y2[i] = y0[i];
+  // Start from the first measurement y0, the arm assumed at rest before it, and the start-up
+  // torque tau0 (nullptr: zero, a cold start).
+  void reset(const double* y0, const double* tau0_ = nullptr) {
+    for (int i = 0; i < g.n; ++i) {
+      y1[i] = y2[i] = y0[i];
+      tau0[i] = tau0_ ? tau0_[i] : 0.0;
+    }
     started = false;
   }
 
   // The torque for this sample; tau_prev is the torque applied over the last period
-  // (nullptr at the first sample: the start-up torque, zero).
+  // (nullptr at the first sample: the start-up torque of reset).
   void step(const double* y, const double* q_d, const double* qd_d, const double* qdd_d,
             const double* tau_prev, double* tau) {
     const double L = g.L;
     const bool first = !started;
     for (int i = 0; i < g.n; ++i) {
-      const double tp = tau_prev ? tau_prev[i] : 0.0;
+      const double tp = tau_prev ? tau_prev[i] : tau0[i];
       const double qdd_past = (y[i] - 2.0 * y1[i] + y2[i]) / (L * L);  // (14)
       const double e = q_d[i] - y[i];
       const double e_dot = qd_d[i] - (y[i] - y1[i]) / L;

@@ -1,16 +1,16 @@
-// The compiled simulation core: the event-located RK4 plant of eventplant.py, the Moreau
-// fallback of plant.py, the sensor, the controller (controller.hpp) and the loop of
-// simulation.py, for one run or a batch of runs on threads.  Pinocchio is the dynamics engine:
-// its ABA, CRBA and non-linear effects, from its headers, on a model rebuilt here joint by
-// joint from the Python model (compiled.py hands over the joint types, placements,
-// inertias, armature and gravity).  Each function says which Python function it mirrors;
-// the algorithms are documented there.
+// The compiled plant: the event-located RK4 plant of eventplant.py and the Moreau fallback of
+// plant.py, with Pinocchio as the dynamics engine (its ABA, CRBA and non-linear effects, from
+// its headers, on a model rebuilt here joint by joint from the Python model: compiled.py
+// hands over the joint types, placements, inertias, armature and gravity); then the loop of
+// simulation.py around a controller (core.hpp's Loop, ClosedLoop) and the batch entry point.
+// Each function says which Python function it mirrors; the algorithms are documented there.
 #include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -21,6 +21,7 @@
 #include <pinocchio/algorithm/rnea.hpp>
 
 #include "controller.hpp"
+#include "core.hpp"
 #include "friction.hpp"
 
 namespace tdetsm {
@@ -70,59 +71,6 @@ constexpr int LOCATE_ITER = 60;
 constexpr int FALLBACK_STEPS = 100;
 
 }  // namespace tdetsm
-
-using namespace tdetsm;
-
-extern "C" {
-
-// Everything one run needs, laid out by compiled.py (ctypes.Structure of the same order).
-// Arrays are C-contiguous doubles; (K, n) arrays row per control instant.
-struct RunSpec {
-  int n;
-  // the model: per joint, its type (0-2 revolute x/y/z, 3 revolute about axis, 4-6 prismatic
-  // x/y/z, 7 prismatic along axis), axis (3), parent joint (0 = the world), placement in the
-  // parent (R row-major, then p: 12), inertia (mass, lever (3), rotational inertia about the
-  // centre of mass, row-major (9): 13), armature; gravity (3)
-  const int* joint_type;
-  const double* axis;
-  const int* parent;
-  const double* placement;
-  const double* inertia;
-  const double* armature;
-  const double* gravity;
-  // friction (n each)
-  const double *B, *Fc, *Fs, *vs;
-  // disturbance terms in order: kind 0 spring K (a) rest (b), 1 sine A (a) f phi, 2 constant (a)
-  int n_terms;
-  const int* term_kind;
-  const double *term_a, *term_b, *term_f, *term_phi;
-  // controller
-  const double *m_bar, *k_p, *k_d, *beta, *gamma;
-  double lpf_cutoff;  // < 0: none
-  // sensor: additive noise (K, n) or null; resolution (n), 0 = not quantized
-  const double* noise;
-  const double* resolution;
-  const double* torque_limit;  // (n), inf for none
-  // the time grid and the reference
-  int K;
-  const double* t;
-  double L, h;
-  int substeps;
-  const double *q_des, *qd_des, *qdd_des, *q0;
-  double divergence_error;
-  int profile;
-  // outputs (K, n)
-  double *q, *qd, *y, *tau_cmd, *tau, *n_hat, *injection, *correction, *s, *soft, *hard;
-  unsigned char* saturated;
-  // status: 0 finished, 1 state not finite, 2 error beyond divergence_error, 3 torque not
-  // finite, 4 no consistent friction modes, 5 the model cannot be built here
-  int status, fail_k, fail_joint;
-  double fail_value;
-  long events, fallbacks;
-  double time_controller, time_plant, time_events, time_sensor, time_log;  // s, when profile
-};
-
-}  // extern "C"
 
 namespace tdetsm {
 
@@ -180,17 +128,24 @@ struct Arm {
   double time_events = 0.0;
   bool profile = false;
 
-  bool build(const RunSpec& r) {
+  // the model, friction and disturbance of a spec (compiled.py lays it out from the Python
+  // model); throws std::invalid_argument where the spec makes no arm
+  void build(const PlantSpec& r) {
     n = r.n;
-    if (n < 1 || n > MAXJ) return false;
+    if (n < 1 || n > MAXJ)
+      throw std::invalid_argument("the plant takes 1 to " + std::to_string(MAXJ) + " joints, got " +
+                                  std::to_string(n));
     model = Model();
     for (int i = 0; i < n; ++i) {
-      const double* P = r.placement + 12 * i;
+      const double* P = r.placement.data() + 12 * i;
       Eigen::Matrix3d R;
       R << P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8];
       pinocchio::SE3 M(R, Eigen::Vector3d(P[9], P[10], P[11]));
       Eigen::Vector3d axis(r.axis[3 * i], r.axis[3 * i + 1], r.axis[3 * i + 2]);
       const int parent = r.parent[i];
+      if (parent < 0 || parent > i)
+        throw std::invalid_argument("parent: joint " + std::to_string(i + 1) + " has parent " +
+                                    std::to_string(parent) + ", not an earlier joint or 0");
       const std::string name = "j" + std::to_string(i + 1);
       pinocchio::JointIndex id;
       switch (r.joint_type[i]) {
@@ -202,31 +157,37 @@ struct Arm {
         case 5: id = model.addJoint(parent, J::JointModelPY(), M, name); break;
         case 6: id = model.addJoint(parent, J::JointModelPZ(), M, name); break;
         case 7: id = model.addJoint(parent, J::JointModelPrismaticUnaligned(axis), M, name); break;
-        default: return false;
+        default:
+          throw std::invalid_argument("joint_type: code " + std::to_string(r.joint_type[i]) +
+                                      " of joint " + std::to_string(i + 1) + " is not 0 to " +
+                                      std::to_string(N_JOINT_TYPES - 1));
       }
-      const double* I = r.inertia + 13 * i;
+      const double* I = r.inertia.data() + 13 * i;
       Eigen::Matrix3d Ic;
       Ic << I[4], I[5], I[6], I[7], I[8], I[9], I[10], I[11], I[12];
       model.inertias[id] = pinocchio::Inertia(I[0], Eigen::Vector3d(I[1], I[2], I[3]), Ic);
     }
-    if (model.nv != n) return false;
     for (int i = 0; i < n; ++i) model.armature[i] = r.armature[i];
     model.gravity.linear(Eigen::Vector3d(r.gravity[0], r.gravity[1], r.gravity[2]));
     data.reset(new Data(model));
-    fr.set(n, r.B, r.Fc, r.Fs, r.vs);
+    fr.set(n, r.B.data(), r.Fc.data(), r.Fs.data(), r.vs.data());
     for (int i = 0; i < n; ++i) dry[i] = r.Fs[i] > 0.0;
     decider = FrictionSolver(fr, DECIDE_STEP);
+    dist = Disturbance();
     dist.n = n;
-    for (int k = 0; k < r.n_terms; ++k) {
+    for (size_t k = 0; k < r.term_kind.size(); ++k) {
+      if (r.term_kind[k] < 0 || r.term_kind[k] >= N_TERM_KINDS)
+        throw std::invalid_argument("term_kind: code " + std::to_string(r.term_kind[k]) +
+                                    " is not 0 to " + std::to_string(N_TERM_KINDS - 1));
       dist.kind.push_back(r.term_kind[k]);
-      dist.a.push_back(Eigen::Map<const Eigen::VectorXd>(r.term_a + k * n, n));
-      dist.b.push_back(Eigen::Map<const Eigen::VectorXd>(r.term_b + k * n, n));
+      dist.a.push_back(Eigen::Map<const Eigen::VectorXd>(r.term_a.data() + k * n, n));
+      dist.b.push_back(Eigen::Map<const Eigen::VectorXd>(r.term_b.data() + k * n, n));
       dist.f.push_back(r.term_f[k]);
       dist.phi.push_back(r.term_phi[k]);
     }
+    if (!(r.h > 0.0) || r.substeps < 1)
+      throw std::invalid_argument("h must be > 0 and substeps >= 1");
     h = r.h;
-    profile = r.profile != 0;
-    return true;
   }
 
   void reset(const Vec& q0, const Vec& v0, double t0) {
@@ -541,150 +502,191 @@ struct Arm {
   }
 };
 
-// One run of simulation.py's loop, advanced one control period at a time.
-struct Run {
-  RunSpec* r;
-  Arm arm;
-  TDEController ctrl;
-  int n = 0;
-  int k = 0;
-  bool done = false;
-  Vec tau_prev;
-  bool have_prev = false;
-
-  bool init(RunSpec* spec) {
-    r = spec;
-    r->status = 0;
-    r->events = r->fallbacks = 0;
-    r->time_controller = r->time_plant = r->time_events = r->time_sensor = r->time_log = 0.0;
-    if (!arm.build(*r)) {
-      r->status = 5;
-      done = true;
-      return false;
-    }
-    n = r->n;
-    Gains& g = ctrl.g;
-    g.n = n;
-    for (int i = 0; i < n; ++i) {
-      g.m_bar[i] = r->m_bar[i];
-      g.k_p[i] = r->k_p[i];
-      g.k_d[i] = r->k_d[i];
-      g.beta[i] = r->beta[i];
-      g.gamma[i] = r->gamma[i];
-    }
-    g.L = r->L;
-    g.lpf_cutoff = r->lpf_cutoff;
-    arm.reset(Eigen::Map<const Eigen::VectorXd>(r->q0, n), Vec::Zero(n), r->t[0]);
-    done = r->K == 0;
-    return true;
-  }
-
-  void fail(int status, int joint, double value) {
-    r->status = status;
-    r->fail_k = k;
-    r->fail_joint = joint;
-    r->fail_value = value;
-    done = true;
-  }
-
-  // simulation.py's loop body for instant k
-  void step() {
-    using clock = std::chrono::steady_clock;
-    const bool prof = r->profile != 0;
-    auto c0 = prof ? clock::now() : clock::time_point();
-    const double tk = r->t[k];
-    const int off = k * n;
-    const Vec q = arm.q, v = arm.v;
-    // _check: a finite state, the error within divergence_error
-    for (int i = 0; i < n; ++i)
-      if (!(std::isfinite(q[i]) && std::isfinite(v[i]))) return fail(1, i, NAN);
-    int jmax = 0;
-    double emax = -1.0;
-    for (int i = 0; i < n; ++i) {
-      const double e = std::fabs(r->q_des[off + i] - q[i]);
-      if (e > emax) {  // the first largest, as np.argmax
-        emax = e;
-        jmax = i;
-      }
-    }
-    if (emax > r->divergence_error) return fail(2, jmax, emax);
-    // sensor (sensors.py): y = Q(q + noise)
-    double y[MAXJ];
-    for (int i = 0; i < n; ++i) {
-      double yi = q[i];
-      if (r->noise) yi = yi + r->noise[off + i];
-      const double res = r->resolution[i];
-      y[i] = res > 0.0 ? std::nearbyint(yi / res) * res : yi;
-    }
-    if (k == 0) ctrl.reset(y);
-    auto c1 = prof ? clock::now() : clock::time_point();
-    double tau_cmd[MAXJ];
-    ctrl.step(y, r->q_des + off, r->qd_des + off, r->qdd_des + off,
-              have_prev ? tau_prev.data() : nullptr, tau_cmd);
-    auto c2 = prof ? clock::now() : clock::time_point();
-    for (int i = 0; i < n; ++i)
-      if (!std::isfinite(tau_cmd[i])) return fail(3, i, NAN);
-    Vec tau(n);
-    for (int i = 0; i < n; ++i) {
-      const double lim = r->torque_limit[i];
-      tau[i] = std::min(std::max(tau_cmd[i], -lim), lim);
-    }
-    Vec dry;
-    const double te0 = arm.time_events;
-    if (!arm.advance(tau, r->substeps, dry)) return fail(4, -1, NAN);
-    auto c3 = prof ? clock::now() : clock::time_point();
-    // the log
-    Vec soft = arm.nle(q, v);
-    Vec tau_d = arm.dist.torque(tk, q);
-    for (int i = 0; i < n; ++i) {
-      r->q[off + i] = q[i];
-      r->qd[off + i] = v[i];
-      r->y[off + i] = y[i];
-      r->tau_cmd[off + i] = tau_cmd[i];
-      r->tau[off + i] = tau[i];
-      r->n_hat[off + i] = ctrl.n_hat[i];
-      r->injection[off + i] = ctrl.injection[i];
-      r->correction[off + i] = ctrl.correction[i];
-      r->s[off + i] = ctrl.s[i];
-      r->soft[off + i] = soft[i] + arm.fr.B[i] * v[i] + tau_d[i];  // soft_terms
-      r->hard[off + i] = dry[i];
-      r->saturated[off + i] = tau[i] != tau_cmd[i];
-    }
-    tau_prev = tau;
-    have_prev = true;
-    r->events = arm.events;
-    r->fallbacks = arm.fallbacks;
-    if (prof) {
-      auto c4 = clock::now();
-      auto sec = [](clock::duration d) { return std::chrono::duration<double>(d).count(); };
-      const double ev = arm.time_events - te0;
-      r->time_sensor += sec(c1 - c0);
-      r->time_controller += sec(c2 - c1);
-      r->time_plant += sec(c3 - c2) - ev;
-      r->time_events += ev;
-      r->time_log += sec(c4 - c3);
-    }
-    ++k;
-    if (k >= r->K) done = true;
-  }
-};
-
 }  // namespace tdetsm
 
-extern "C" {
+namespace tdetsm {
 
-// Run `count` runs on `threads` threads.  Each thread takes the next run not yet started and
-// steps it to its end (a run's state stays in cache, and threads never wait for each other
-// but at the end).  A run that fails stops; the others go on.  Each run's arithmetic is its
-// own, so the numbers do not depend on the grouping or the number of threads.
-void tdetsm_run_batch(RunSpec** specs, int count, int threads) {
+// ---------------------------------------------------------------------------------------
+// Plant: the Arm behind core.hpp's interface
+
+Plant::Plant(const PlantSpec& spec) : spec_(spec), arm_(new Arm()) {
+  arm_->build(spec_);
+  arm_->reset(Vec::Zero(spec_.n), Vec::Zero(spec_.n), 0.0);
+}
+
+Plant::Plant(const Plant& o) : spec_(o.spec_), arm_(new Arm()) {
+  arm_->build(spec_);
+  const Arm& a = *o.arm_;
+  arm_->t = a.t;
+  arm_->q = a.q;
+  arm_->v = a.v;
+  arm_->sigma = a.sigma;
+  arm_->stuck = a.stuck;
+  arm_->decided = a.decided;
+  arm_->profile = a.profile;
+}
+
+Plant::~Plant() = default;
+
+void Plant::reset(const double* q, const double* v, double t) {
+  const int n = spec_.n;
+  arm_->reset(Eigen::Map<const Eigen::VectorXd>(q, n), Eigen::Map<const Eigen::VectorXd>(v, n), t);
+}
+
+bool Plant::period(const double* tau, double* dry) {
+  const int n = spec_.n;
+  Vec mean;
+  if (!arm_->advance(Eigen::Map<const Eigen::VectorXd>(tau, n), spec_.substeps, mean)) return false;
+  for (int i = 0; i < n; ++i) dry[i] = mean[i];
+  return true;
+}
+
+void Plant::soft_terms(double t, const double* q, const double* v, double* out) {
+  const int n = spec_.n;
+  const Vec qq = Eigen::Map<const Eigen::VectorXd>(q, n), vv = Eigen::Map<const Eigen::VectorXd>(v, n);
+  const Vec c = arm_->nle(qq, vv);
+  const Vec d = arm_->dist.torque(t, qq);
+  for (int i = 0; i < n; ++i) out[i] = c[i] + arm_->fr.B[i] * vv[i] + d[i];  // (39)
+}
+
+const double* Plant::q() const { return arm_->q.data(); }
+const double* Plant::v() const { return arm_->v.data(); }
+bool Plant::stuck(int i) const { return arm_->stuck[i]; }
+double Plant::t() const { return arm_->t; }
+long Plant::events() const { return arm_->events; }
+long Plant::fallbacks() const { return arm_->fallbacks; }
+double Plant::event_seconds() const { return arm_->time_events; }
+void Plant::set_profile(bool on) { arm_->profile = on; }
+
+// ---------------------------------------------------------------------------------------
+// Loop: simulation.py's loop body, split around the controller
+
+Loop::Loop(const Plant& p, LoopSpec s) : plant(p), spec(std::move(s)) {
+  n = plant.n();
+  K = static_cast<int>(spec.t.size());
+  for (auto* a : {&q, &qd, &y, &tau_cmd, &tau, &soft, &hard}) a->assign(size_t(K) * n, 0.0);
+  saturated.assign(size_t(K) * n, 0);
+  plant.set_profile(spec.profile);
+  const std::vector<double> zero(n, 0.0);
+  plant.reset(spec.q0.data(), zero.data(), K ? spec.t[0] : 0.0);
+}
+
+bool Loop::fail(int code, int joint, double value) {
+  status = code;
+  fail_k = k;
+  fail_joint = joint;
+  fail_value = value;
+  K = k;  // nothing after the failed instant
+  return false;
+}
+
+bool Loop::sense(double* y_out) {
+  using clock = std::chrono::steady_clock;
+  if (k >= K) return false;
+  auto c0 = spec.profile ? clock::now() : clock::time_point();
+  const double* qp = plant.q();
+  const double* vp = plant.v();
+  const int off = k * n;
+  // _check: a finite state, the error within divergence_error
+  for (int i = 0; i < n; ++i)
+    if (!(std::isfinite(qp[i]) && std::isfinite(vp[i]))) return fail(STATE, i, NAN);
+  int jmax = 0;
+  double emax = -1.0;
+  for (int i = 0; i < n; ++i) {
+    const double e = std::fabs(spec.q_des[off + i] - qp[i]);
+    if (e > emax) {  // the first largest, as np.argmax
+      emax = e;
+      jmax = i;
+    }
+  }
+  if (emax > spec.divergence_error) return fail(ERROR, jmax, emax);
+  for (int i = 0; i < n; ++i) {
+    q_k[i] = qp[i];
+    v_k[i] = vp[i];
+  }
+  measure(n, q_k, spec.noise.empty() ? nullptr : spec.noise.data() + off, spec.resolution.data(),
+          y.data() + off);
+  for (int i = 0; i < n; ++i) y_out[i] = y[off + i];
+  if (spec.profile)
+    time_sensor += std::chrono::duration<double>(clock::now() - c0).count();
+  return true;
+}
+
+bool Loop::actuate(const double* cmd, double* applied) {
+  using clock = std::chrono::steady_clock;
+  auto c0 = spec.profile ? clock::now() : clock::time_point();
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(cmd[i])) return fail(TORQUE, i, NAN);
+  const int off = k * n;
+  for (int i = 0; i < n; ++i) {
+    const double lim = spec.torque_limit[i];
+    applied[i] = std::min(std::max(cmd[i], -lim), lim);
+  }
+  const double te0 = plant.event_seconds();
+  double dry[MAXJ];
+  if (!plant.period(applied, dry)) return fail(FRICTION, -1, NAN);
+  auto c1 = spec.profile ? clock::now() : clock::time_point();
+  double s_k[MAXJ];
+  plant.soft_terms(spec.t[k], q_k, v_k, s_k);
+  for (int i = 0; i < n; ++i) {
+    q[off + i] = q_k[i];
+    qd[off + i] = v_k[i];
+    tau_cmd[off + i] = cmd[i];
+    tau[off + i] = applied[i];
+    soft[off + i] = s_k[i];
+    hard[off + i] = dry[i];
+    saturated[off + i] = applied[i] != cmd[i];
+  }
+  ++k;
+  if (spec.profile) {
+    const double ev = plant.event_seconds() - te0;
+    time_plant += std::chrono::duration<double>(c1 - c0).count() - ev;
+    time_events += ev;
+    time_log += std::chrono::duration<double>(clock::now() - c1).count();
+  }
+  return true;
+}
+
+// ---------------------------------------------------------------------------------------
+// ClosedLoop and the batch
+
+ClosedLoop::ClosedLoop(Loop& l, TDEController& c) : loop(l), ctrl(c) {
+  if (c.g.n != l.n)
+    throw std::invalid_argument("the controller has " + std::to_string(c.g.n) +
+                                " joints, the loop " + std::to_string(l.n));
+  for (auto* a : {&n_hat, &injection, &correction, &s}) a->assign(size_t(l.K) * l.n, 0.0);
+}
+
+// the driver of simulation.py (drive), with the compiled controller
+void ClosedLoop::run() {
+  using clock = std::chrono::steady_clock;
+  const int n = loop.n;
+  const bool prof = loop.spec.profile;
+  double y[MAXJ], cmd[MAXJ], applied[MAXJ];
+  const double* prev = nullptr;
+  while (loop.sense(y)) {
+    const int k = loop.k, off = k * n;
+    if (k == 0) ctrl.reset(y);
+    auto c0 = prof ? clock::now() : clock::time_point();
+    ctrl.step(y, loop.spec.q_des.data() + off, loop.spec.qd_des.data() + off,
+              loop.spec.qdd_des.data() + off, prev, cmd);
+    if (prof) time_controller += std::chrono::duration<double>(clock::now() - c0).count();
+    if (!loop.actuate(cmd, applied)) break;
+    for (int i = 0; i < n; ++i) {
+      n_hat[off + i] = ctrl.n_hat[i];
+      injection[off + i] = ctrl.injection[i];
+      correction[off + i] = ctrl.correction[i];
+      s[off + i] = ctrl.s[i];
+    }
+    prev = loop.tau.data() + off;
+  }
+}
+
+void run_batch(const std::vector<ClosedLoop*>& runs, int threads) {
+  const int count = static_cast<int>(runs.size());
   std::atomic<int> next{0};
   auto work = [&]() {
-    for (int i = next++; i < count; i = next++) {
-      std::unique_ptr<Run> run(new Run());
-      run->init(specs[i]);
-      while (!run->done) run->step();
-    }
+    for (int i = next++; i < count; i = next++) runs[i]->run();
   };
   threads = std::max(1, std::min(threads, count));
   if (threads == 1) {
@@ -696,52 +698,4 @@ void tdetsm_run_batch(RunSpec** specs, int count, int threads) {
   for (auto& th : pool) th.join();
 }
 
-// One friction impulse (friction.py's FrictionSolver(f, h).solve), for the tests: 1 when a
-// consistent set of modes was found.
-int tdetsm_friction_solve(int n, const double* B, const double* Fc, const double* Fs,
-                          const double* vs, double h, const double* v, const double* v_free,
-                          const double* M, const int* stuck, int fixed, double* v_next,
-                          double* p_dry, double* p_visc) {
-  tdetsm::Friction f;
-  f.set(n, B, Fc, Fs, vs);
-  bool st[tdetsm::MAXJ];
-  for (int i = 0; i < n; ++i) st[i] = stuck[i] != 0;
-  return tdetsm::FrictionSolver(f, h).solve(v, v_free, M, st, v_next, p_dry, p_visc, fixed != 0);
-}
-
-// The controller alone over a recorded sequence (tests; the benchmark's cost per step):
-// tau_applied[k-1] is fed back at instant k.  Returns the wall time per step, s.
-double tdetsm_controller_steps(int n, int K, const double* m_bar, const double* k_p,
-                               const double* k_d, const double* beta, const double* gamma,
-                               double L, double lpf_cutoff, const double* y, const double* q_d,
-                               const double* qd_d, const double* qdd_d,
-                               const double* tau_applied, double* tau, double* terms) {
-  TDEController c;
-  c.g.n = n;
-  for (int i = 0; i < n; ++i) {
-    c.g.m_bar[i] = m_bar[i];
-    c.g.k_p[i] = k_p[i];
-    c.g.k_d[i] = k_d[i];
-    c.g.beta[i] = beta[i];
-    c.g.gamma[i] = gamma[i];
-  }
-  c.g.L = L;
-  c.g.lpf_cutoff = lpf_cutoff;
-  auto c0 = std::chrono::steady_clock::now();
-  c.reset(y);
-  for (int k = 0; k < K; ++k) {
-    c.step(y + k * n, q_d + k * n, qd_d + k * n, qdd_d + k * n,
-           k ? tau_applied + (k - 1) * n : nullptr, tau + k * n);
-    if (terms)
-      for (int i = 0; i < n; ++i) {
-        terms[(k * 4 + 0) * n + i] = c.n_hat[i];
-        terms[(k * 4 + 1) * n + i] = c.injection[i];
-        terms[(k * 4 + 2) * n + i] = c.correction[i];
-        terms[(k * 4 + 3) * n + i] = c.s[i];
-      }
-  }
-  auto c1 = std::chrono::steady_clock::now();
-  return std::chrono::duration<double>(c1 - c0).count() / std::max(K, 1);
-}
-
-}  // extern "C"
+}  // namespace tdetsm

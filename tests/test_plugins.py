@@ -1,0 +1,305 @@
+"""Controller plug-ins (plugins.py) on the compiled plant, and the typed boundary of the core.
+
+A plug-in is stepped by simulation.drive over _core.Loop; the built-ins run the same loop
+wholly in C++ (_core.ClosedLoop).  The tests hold the two to each other bit for bit, show what
+a plug-in is handed, and that every way a plug-in can be wrong is one line naming it.
+"""
+
+import json
+import textwrap
+
+import numpy as np
+import pytest
+
+from tdetsm_cli import compiled, load_scenario, simulate
+from tdetsm_cli.controllers import Gains, TDEController, gains_for
+from tdetsm_cli.errors import PluginError, ScenarioError
+from tdetsm_cli.simulation import Prepared, drive
+
+from test_cli import ENV, tdetsm
+
+SHORT = {"run.duration": 1.0, "startup.hold": 0.2}
+
+PLUGINS = textwrap.dedent('''
+    import numpy as np
+    from tdetsm_cli.controllers import Gains, TDEController
+
+    class Wrapped(TDEController):
+        """The built-in eq. (13), as a plug-in built by parameter name."""
+        def __init__(self, period, m_bar, k_p, k_d, beta, gamma):
+            super().__init__(Gains(m_bar, k_p, k_d, beta, gamma, period))
+
+    SEEN = []
+
+    class Spy:
+        """Records everything it is handed, and scribbles over what it was handed."""
+        def __init__(self, n, period, k_p, gain=1.0, **rest):
+            SEEN.append(("init", dict(n=n, period=period, k_p=k_p, gain=gain, **rest)))
+            self.n = n
+        def reset(self, y0, tau0):
+            SEEN.append(("reset", (y0, tau0)))
+        def step(self, y, q_d, qd_d, qdd_d, tau_prev):
+            SEEN.append(("step", (y.copy(), q_d, qd_d, qdd_d, tau_prev.copy())))
+            tau = 50.0 * (q_d - y) - 5.0 * qd_d
+            for a in (y, q_d, qd_d, qdd_d, tau_prev):
+                if isinstance(a, np.ndarray) and a.flags.writeable:
+                    a[:] = 1e9
+            return tau
+
+    class Raises:
+        def __init__(self, n): self.k = 0
+        def reset(self, y0, tau0): pass
+        def step(self, y, q_d, qd_d, qdd_d, tau_prev):
+            self.k += 1
+            if self.k > 10:
+                raise RuntimeError("my law broke")
+            return np.zeros(len(y))
+
+    class WrongShape:
+        def __init__(self, n): pass
+        def reset(self, y0, tau0): pass
+        def step(self, y, q_d, qd_d, qdd_d, tau_prev): return np.zeros(len(y) + 1)
+
+    class ReturnsNaN:
+        def __init__(self, n): pass
+        def reset(self, y0, tau0): pass
+        def step(self, y, q_d, qd_d, qdd_d, tau_prev): return np.full(len(y), np.nan)
+
+    class NoStep:
+        def __init__(self, n): pass
+        def reset(self, y0, tau0): pass
+''')
+
+
+@pytest.fixture(scope="module")
+def plugin_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("plugins") / "laws.py"
+    path.write_text(PLUGINS)
+    return path
+
+
+def test_the_python_controller_as_a_plugin_is_the_compiled_run_bit_for_bit(plugin_file):
+    """Eq. (13) in Python, stepped over the compiled plant, equals the all-compiled run in
+    every logged array: the same loop on both sides of the boundary, and the Python
+    controller's arithmetic is the compiled controller's (libm's pow on both)."""
+    for name, over in (("sim-two", {"run.duration": 2.0}), ("puma", {"run.duration": 1.0}),
+                       ("scara-circle", {"run.duration": 0.3})):
+        sc = load_scenario(name, over)
+        whole = simulate(sc, "tsm")
+        plug = simulate(sc, f"{plugin_file}:Wrapped")
+        assert (whole.engine, plug.engine) == ("compiled", "compiled-plant")
+        for key in ("q", "qd", "y", "tau_cmd", "tau", "soft", "hard", "saturated", "n_hat",
+                    "injection", "correction", "s"):
+            assert np.array_equal(getattr(whole, key), getattr(plug, key)), (name, key)
+
+
+def test_the_plugin_run_and_the_python_engine_differ_by_the_plants_round_off(plugin_file):
+    """The same plug-in on the compiled plant and on the Python plant: positions within
+    1e-12 rad over 2 s (as the compiled and Python plants, test_compiled), the same stuck
+    instants.  Not bit for bit: the plants' ABA and solves round differently."""
+    sc = load_scenario("sim-two", {"run.duration": 2.0})
+    fast = simulate(sc, f"{plugin_file}:Wrapped")
+    ref = simulate(sc, f"{plugin_file}:Wrapped", engine="python")
+    assert ref.engine == "python"
+    assert np.abs(fast.q - ref.q).max() <= 1e-12
+    assert np.array_equal(fast.qd == 0.0, ref.qd == 0.0) and (fast.qd == 0.0).any()
+
+
+def test_drive_over_the_compiled_loop_is_the_closed_loop_bit_for_bit():
+    """The Python driver with the compiled controller object equals _core.run_batch."""
+    sc = load_scenario("sim-one", {"run.duration": 2.0})
+    p = Prepared(sc, "tsm", None)
+    closed = p.closed_loop()
+    compiled._core.run_batch([closed], 1)
+    a = p.finish(closed)
+    loop = compiled.loop(sc, p.t, p.reference, p.noise)
+    terms, _ = drive(loop, compiled.tde_controller(p.gains), p.reference, None, p.t)
+    log = loop.log()
+    for key in ("q", "qd", "y", "tau", "soft", "hard"):
+        assert np.array_equal(getattr(a, key), log[key]), key
+    assert np.array_equal(a.s, terms["s"]) and np.array_equal(a.n_hat, terms["n_hat"])
+
+
+def test_nothing_handed_to_a_plugin_reaches_the_model(plugin_file):
+    """The boundary for plug-ins: at construction the joint count, the period and numbers;
+    each period float arrays of (n,) that own their data or are the reference's read-only
+    rows, never a Pinocchio object or a view of the plant's state.  A plug-in that scribbles
+    over what it was handed leaves the run as it was."""
+    import importlib
+    import sys
+
+    sc = load_scenario("sim-two", SHORT)
+    spec = f"{plugin_file}:Spy"
+    a = simulate(sc, spec)
+    mod = next(m for k, m in sys.modules.items() if k.startswith("tdetsm_plugin_laws"))
+    seen = list(mod.SEEN)
+    mod.SEEN.clear()
+    kind, init = seen[0]
+    assert kind == "init" and init["n"] == 2 and type(init["period"]) is float
+    # what its signature names; **rest gets the control.options keys only (none here)
+    assert set(init) == {"n", "period", "k_p", "gain"}
+    values = [v for _, args in seen[1:] for v in args] + list(init.values())
+    for v in values:
+        assert isinstance(v, (np.ndarray, float, int)), type(v)
+        assert "pinocchio" not in type(v).__module__
+        if isinstance(v, np.ndarray):
+            assert v.dtype == np.float64 and v.shape in ((2,), ())
+    assert [k for k, _ in seen[1:]].count("reset") == 1
+    # the run is the same with a plug-in that does not scribble: what it was handed was its own
+    importlib.reload(mod)
+    b = simulate(sc, spec)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+    assert np.isnan(a.n_hat).all()  # Spy has no TDE terms to log
+
+
+def test_plugin_options_come_from_the_control_options_table(plugin_file, tmp_path):
+    scen = tmp_path / "mine.toml"
+    scen.write_text('extends = "sim-two"\n[control.options]\ngain = 3.0\n')
+    sc = load_scenario(scen, SHORT)
+    assert sc.options == {"gain": 3.0}
+    simulate(sc, f"{plugin_file}:Spy")
+    scen.write_text('extends = "sim-two"\n[control.options]\nphi = 3.0\n')
+    with pytest.raises(ScenarioError, match=r"control\.options\.phi: not an option"):
+        simulate(load_scenario(scen, SHORT), f"{plugin_file}:Wrapped")
+    with pytest.raises(ScenarioError, match=r"control\.options\.phi: missing"):
+        simulate(load_scenario("sim-two", SHORT), _needs_phi(tmp_path))
+
+
+def _needs_phi(tmp_path):
+    f = tmp_path / "needs_phi.py"
+    f.write_text("class Law:\n    def __init__(self, n, phi): pass\n"
+                 "    def reset(self, y0, tau0): pass\n    def step(self, *a): return a[0] * 0\n")
+    return f"{f}:Law"
+
+
+def test_a_plugin_failing_in_its_run_is_named(plugin_file):
+    sc = load_scenario("sim-two", SHORT)
+    with pytest.raises(PluginError, match=r"Raises'.*step raised at t = .* RuntimeError: my law broke"):
+        simulate(sc, f"{plugin_file}:Raises")
+    with pytest.raises(PluginError, match=r"WrongShape'.*shape \(3,\).*expected \(2,\)"):
+        simulate(sc, f"{plugin_file}:WrongShape")
+    with pytest.raises(PluginError, match=r"ReturnsNaN'.*not finite at t = -0.2000 s on joint 1"):
+        simulate(sc, f"{plugin_file}:ReturnsNaN")
+
+
+@pytest.mark.parametrize("spec, says", [
+    ("{dir}/nowhere.py:Law", "no file"),
+    ("{file}:Missing", "no Missing in"),
+    ("{file}:NoStep", "does not meet the controller protocol: no method step"),
+    ("no_such_module_here:Law", "cannot import no_such_module_here"),
+    ("pid", "unknown controller 'pid'"),
+    ("{file}:WrongShape", "shape (3,)"),
+    ("{file}:ReturnsNaN", "not finite"),
+])
+def test_a_bad_controller_spec_is_one_line_exit_2_nothing_written(plugin_file, tmp_path, spec, says):
+    spec = spec.format(dir=tmp_path, file=plugin_file)
+    out_dir = tmp_path / "out"
+    out = tdetsm("run", "sim-two", "--duration", "0.2", "--controller", spec, "--out",
+                 str(out_dir), cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and spec in lines[0] and says in lines[0], out.stderr
+    assert not out_dir.exists() and out.stdout == ""
+
+
+def test_compare_prints_the_other_rows_when_a_plugin_fails(plugin_file, tmp_path):
+    out = tdetsm("compare", "sim-two", "--duration", "0.5", "--json", "--controllers",
+                 f"hsia,tsm,{plugin_file}:Raises", cwd=tmp_path)
+    assert out.returncode == 2
+    rows = {r["controller"]: r for r in json.loads(out.stdout)["rows"]}
+    assert rows["hsia"]["status"] == rows["tsm"]["status"] == "ok"
+    assert rows["tsm"]["engine"] == "compiled"
+    assert rows[f"{plugin_file}:Raises"]["status"] == "failed"
+    assert out.stderr.count("\n") == 1 and "my law broke" in out.stderr
+
+
+def test_the_worked_example_runs_compares_and_sweeps_from_the_cli(tmp_path):
+    from pathlib import Path
+    example = Path(__file__).parents[1] / "docs" / "examples" / "boundary_layer.py"
+    spec = f"{example}:BoundaryLayerTDE"
+    run = tdetsm("run", "sim-two", "--duration", "1", "--json", "-c", spec, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    rep = json.loads(run.stdout)
+    assert rep["rows"][0]["engine"] == "compiled-plant" and rep["rows"][0]["status"] == "ok"
+    sweep = tdetsm("sweep", "sim-two", "--duration", "1", "--beta", "5,20", "--json", "-c", spec,
+                   cwd=tmp_path)
+    assert sweep.returncode == 0, sweep.stderr
+
+
+def test_an_installed_plugin_is_listed_and_runs_by_name(tmp_path, plugin_file):
+    """An entry point in the group tdetsm.controllers: `tdetsm list` shows it, --controller
+    takes its name."""
+    pkg = tmp_path / "site"
+    (pkg / "mylaws").mkdir(parents=True)
+    (pkg / "mylaws" / "__init__.py").write_text(PLUGINS)
+    info = pkg / "mylaws-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: mylaws\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[tdetsm.controllers]\nwrapped = mylaws:Wrapped\n")
+    env = {**ENV, "PYTHONPATH": str(pkg)}
+    import subprocess
+    import sys
+    from pathlib import Path
+    exe = str(Path(sys.executable).with_name("tdetsm"))
+    listed = subprocess.run([exe, "list"], capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert "wrapped" in listed.stdout and "mylaws:Wrapped" in listed.stdout, listed.stderr
+    ran = subprocess.run([exe, "run", "sim-two", "--duration", "0.2", "--json", "-c", "wrapped"],
+                         capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert ran.returncode == 0, ran.stderr
+    assert json.loads(ran.stdout)["rows"][0]["engine"] == "compiled-plant"
+
+
+# ---------------------------------------------------------------------------------------
+# The typed boundary of the extension
+
+
+def test_shape_and_dtype_errors_name_the_argument():
+    sc = load_scenario("puma", {"run.duration": 0.1})
+    plant = compiled.plant(sc)
+    with pytest.raises(ValueError, match=r"Plant.advance: tau: expected a C-contiguous float64 "
+                                         r"array of shape \(any, 3\), got float64 array of shape \(4, 2\)"):
+        plant.advance(np.zeros((4, 2)))
+    with pytest.raises(ValueError, match=r"tau: .* got float32"):
+        plant.advance(np.zeros((4, 3), dtype=np.float32))
+    with pytest.raises(ValueError, match=r"tau: .* got a non-contiguous"):
+        plant.advance(np.zeros((4, 6))[:, ::2])
+    with pytest.raises(ValueError, match=r"Plant.reset: v: expected .* shape \(3,\)"):
+        plant.reset(np.zeros(3), np.zeros(4))
+    arrays = compiled.plant_arrays(sc)
+    with pytest.raises(ValueError, match=r"Plant: inertia: expected .* shape \(3, 13\)"):
+        compiled._core.Plant(**dict(arrays, inertia=np.zeros((3, 12))))
+    with pytest.raises(ValueError, match=r"Plant: joint_type: expected a C-contiguous int32"):
+        compiled._core.Plant(**dict(arrays, joint_type=arrays["joint_type"].astype(np.int64)))
+    with pytest.raises(ValueError, match=r"Plant: joint_type: code 9 of joint 1"):
+        compiled._core.Plant(**dict(arrays, joint_type=np.array([9, 0, 0], dtype=np.int32)))
+    p = Prepared(sc, "tsm", None)
+    with pytest.raises(ValueError, match=r"Loop: q_des: expected .* shape \(101, 3\)"):
+        compiled._core.Loop(plant, p.t, p.reference[0][:-1], *p.reference[1:], np.zeros(3), None,
+                            np.zeros(3), np.full(3, np.inf), 1.0)
+    with pytest.raises(ValueError, match=r"TDEController.step: q_d: expected .* shape \(3,\)"):
+        c = compiled.tde_controller(p.gains)
+        c.reset(np.zeros(3))
+        c.step(np.zeros(3), np.zeros(2), np.zeros(3), np.zeros(3), None)
+
+
+def test_the_compiled_plant_open_loop_is_the_closed_loop_plant():
+    """Plant.advance with the torques a run applied reproduces the run's states (the loop adds
+    nothing to the plant) and reports the stuck joints as the zero velocities."""
+    sc = load_scenario("sim-two", {"run.duration": 1.0})
+    r = simulate(sc, "tsm")
+    plant = compiled.plant(sc)
+    plant.reset(r.q[0], r.qd[0], r.t[0])
+    got = plant.advance(np.ascontiguousarray(r.tau))
+    assert np.array_equal(got["q"][:-1], r.q[1:]) and np.array_equal(got["v"][:-1], r.qd[1:])
+    assert np.array_equal(got["dry"], r.hard)
+    assert got["stuck"].any() and np.all(got["v"][got["stuck"]] == 0.0)
+
+
+def test_the_compiled_sensor_is_the_python_sensor():
+    sc = load_scenario("scara-circle", {"run.duration": 0.1})
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        q = rng.uniform(-3, 3, sc.n)
+        noise = rng.uniform(-1e-5, 1e-5, sc.n)
+        y = compiled._core.measure(q, noise, np.ascontiguousarray(sc.encoder.resolution))
+        assert np.array_equal(y, sc.encoder.measure(q, noise))
