@@ -578,20 +578,26 @@ class _busy:
 @click.option("--batch", "batch_sizes", type=click.IntRange(min=1), multiple=True,
               help="Also time a gamma x beta x seed study of N runs in batches; repeat "
                    "for several N.")
+@click.option("--plugin", is_flag=True,
+              help="Also time the Python eq. (13) as a plug-in over the compiled plant, against "
+                   "the Python engine and the all-compiled run.")
 @click.option("--scaling", is_flag=True,
               help="Batches of 1, 10, 100 and 1000 runs on 1 worker and on all cores.")
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
-def bench(scenarios, controller, duration, batch_sizes, scaling, workers, as_json):
+def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, workers, as_json):
     """Benchmark: simulated seconds per wall second, and where the time goes.
 
-    With no SCENARIOS, every shipped scenario.  The compiled core is built (or loaded) first;
-    its compile time is reported on its own.
+    With no SCENARIOS, every shipped scenario.  The compiled core is the installed extension
+    (built at install); the time to import it is reported on its own.
+
+    --plugin times the Python eq. (13) as a plug-in over the compiled plant against the
+    Python engine and the all-compiled run, in one process (the ratio is the figure).
 
     --batch N and --scaling time studies whose runs differ in gamma, beta and seed
     (aggregate simulated seconds per wall second, runs per second).
 
-    Example: tdetsm bench puma sim-two --scaling
+    Example: tdetsm bench puma sim-two --plugin --scaling
     """
     from . import bench as benchmark
     from . import report, studies
@@ -607,6 +613,8 @@ def bench(scenarios, controller, duration, batch_sizes, scaling, workers, as_jso
     with _busy(as_json, "benchmarking"):
         for name in names:
             rows.append(benchmark.single_case(name, controller, duration))
+            if plugin:
+                rows.append(benchmark.plugin_case(name, controller, duration))
             for size in batch_sizes:
                 rows.append(benchmark.batch_case(name, controller, size, cores, duration))
             if scaling:

@@ -117,12 +117,8 @@ def print_run(rep: dict, info: dict, console: Console) -> None:
 
 
 def print_bench(head: dict, rows: list[dict], console: Console) -> None:
-    if head["engine"] == "compiled":
-        built = (f"compiled core: built in {head['compile_seconds']:.1f} s (once per machine)"
-                 if head["compile_seconds"] else
-                 f"compiled core: loaded from the cache in {head['load_seconds']:.2f} s")
-    else:
-        built = f"Python implementation (compiled core not available: {head['reason']})"
+    built = (f"compiled core: the installed extension, imported in "
+             f"{head['load_seconds']:.2f} s")
     table = Table(title="tdetsm bench: simulated seconds per wall second, and where the time goes",
                   caption=f"{built}.  Single runs: median of 3.  Shares of an instrumented "
                           "run: dyn = RK4 steps (ABA, CRBA, NLE), events = locating friction "
@@ -134,13 +130,26 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
     for name in ("case", "sim s", "wall s", "x real", "ctrl us") + heads:
         table.add_column(name, justify="left" if name == "case" else "right")
     for r in rows:
-        if "runs" not in r:
+        if "runs" not in r and "case" not in r:
             share = r["shares"]
             table.add_row(f"{r['name']} {r['controller']}",
                           f"{r['sim_seconds']:g}", f"{r['wall_seconds']:.3f}",
                           f"{r['realtime_factor']:.0f}", f"{r['controller_us_per_step']:.2f}",
                           *(f"{100 * share.get(k, 0.0):.0f} %" for k in parts))
     console.print(table)
+    plugins = [r for r in rows if r.get("case") == "plug-in"]
+    if plugins:
+        table = Table(title="The Python eq. (13) as a plug-in over the compiled plant",
+                      caption="us per control period, one process; speed-up = Python engine / "
+                              "plug-in; max |dq| = the plug-in run against the Python engine's",
+                      caption_justify="left")
+        for name in ("case", "Python engine", "plug-in", "all compiled", "speed-up", "max |dq| rad"):
+            table.add_column(name, justify="left" if name == "case" else "right")
+        for r in plugins:
+            table.add_row(f"{r['name']} {r['controller']}", f"{r['python_us_per_period']:.1f}",
+                          f"{r['plugin_us_per_period']:.1f}", f"{r['compiled_us_per_period']:.1f}",
+                          f"{r['plugin_speedup_over_python']:.1f}x", f"{r['max_q_difference_rad']:.1e}")
+        console.print(table)
     batches = [r for r in rows if "runs" in r]
     if not batches:
         return

@@ -33,16 +33,19 @@ PLUGINS = textwrap.dedent('''
 
     class Spy:
         """Records everything it is handed, and scribbles over what it was handed."""
+        SCRIBBLE = True
         def __init__(self, n, period, k_p, gain=1.0, **rest):
             SEEN.append(("init", dict(n=n, period=period, k_p=k_p, gain=gain, **rest)))
             self.n = n
         def reset(self, y0, tau0):
             SEEN.append(("reset", (y0, tau0)))
+            self.y_last = y0.copy()
         def step(self, y, q_d, qd_d, qdd_d, tau_prev):
             SEEN.append(("step", (y.copy(), q_d, qd_d, qdd_d, tau_prev.copy())))
-            tau = 50.0 * (q_d - y) - 5.0 * qd_d
+            tau = 400.0 * (q_d - y) + 40.0 * (qd_d - (y - self.y_last) / 1e-3)
+            self.y_last = y.copy()
             for a in (y, q_d, qd_d, qdd_d, tau_prev):
-                if isinstance(a, np.ndarray) and a.flags.writeable:
+                if self.SCRIBBLE and isinstance(a, np.ndarray) and a.flags.writeable:
                     a[:] = 1e9
             return tau
 
@@ -125,7 +128,6 @@ def test_nothing_handed_to_a_plugin_reaches_the_model(plugin_file):
     each period float arrays of (n,) that own their data or are the reference's read-only
     rows, never a Pinocchio object or a view of the plant's state.  A plug-in that scribbles
     over what it was handed leaves the run as it was."""
-    import importlib
     import sys
 
     sc = load_scenario("sim-two", SHORT)
@@ -146,8 +148,9 @@ def test_nothing_handed_to_a_plugin_reaches_the_model(plugin_file):
             assert v.dtype == np.float64 and v.shape in ((2,), ())
     assert [k for k, _ in seen[1:]].count("reset") == 1
     # the run is the same with a plug-in that does not scribble: what it was handed was its own
-    importlib.reload(mod)
+    mod.Spy.SCRIBBLE = False
     b = simulate(sc, spec)
+    mod.Spy.SCRIBBLE = True
     assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
     assert np.isnan(a.n_hat).all()  # Spy has no TDE terms to log
 
@@ -273,7 +276,7 @@ def test_shape_and_dtype_errors_name_the_argument():
     with pytest.raises(ValueError, match=r"Plant: joint_type: code 9 of joint 1"):
         compiled._core.Plant(**dict(arrays, joint_type=np.array([9, 0, 0], dtype=np.int32)))
     p = Prepared(sc, "tsm", None)
-    with pytest.raises(ValueError, match=r"Loop: q_des: expected .* shape \(101, 3\)"):
+    with pytest.raises(ValueError, match=r"Loop: q_des: expected .* shape \(1101, 3\), got float64 array of shape \(1100, 3\)"):
         compiled._core.Loop(plant, p.t, p.reference[0][:-1], *p.reference[1:], np.zeros(3), None,
                             np.zeros(3), np.full(3, np.inf), 1.0)
     with pytest.raises(ValueError, match=r"TDEController.step: q_d: expected .* shape \(3,\)"):
@@ -303,3 +306,20 @@ def test_the_compiled_sensor_is_the_python_sensor():
         noise = rng.uniform(-1e-5, 1e-5, sc.n)
         y = compiled._core.measure(q, noise, np.ascontiguousarray(sc.encoder.resolution))
         assert np.array_equal(y, sc.encoder.measure(q, noise))
+
+
+def test_every_result_records_its_engine_and_workers(plugin_file, tmp_path):
+    """Results, saved runs and --json rows say which engine and which kind of worker ran them."""
+    out = tdetsm("run", "sim-two", "--duration", "0.2", "--out", str(tmp_path / "r"), "--json",
+                 cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["rows"][0]["engine"] == "compiled"
+    meta = json.loads((tmp_path / "r" / "run.json").read_text())
+    assert (meta["engine"], meta["workers"]) == ("compiled", "main")
+    moreau = load_scenario("sim-two", {"run.duration": 0.2, "plant.integrator": "moreau",
+                                       "plant.step": 1e-4})
+    from tdetsm_cli.engines import simulate_batch
+    got = simulate_batch([(moreau, "tsm", 1), (moreau, "tsm", 2)], threads=2)
+    assert [(r.engine, r.workers) for r in got] == [("python", "processes")] * 2
+    alone = simulate(moreau, "tsm", seed=2)  # the same numbers on any workers
+    assert np.array_equal(got[1].q, alone.q) and alone.workers == "main"
