@@ -293,15 +293,16 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
     while (y := loop.sense()) is not None:
         k = loop.k
         c0 = clock() if profile else 0.0
+        stage = "reset"
         try:
             if k == 0:
                 ctrl.reset(y, tau_prev)
+            stage = "step"
             tau_cmd = ctrl.step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
         except Exception as exc:  # noqa: BLE001 - a plug-in's failure, named; ours propagate
             if spec is None:
                 raise
-            raise_plugin(spec, f"{'reset' if k == 0 and has_terms is None else 'step'} raised "
-                         f"at t = {t[k]:.4f} s: {type(exc).__name__}: {exc}")
+            raise_plugin(spec, f"{stage} raised at t = {t[k]:.4f} s: {type(exc).__name__}: {exc}")
         if spec is not None:
             tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
             if tau_cmd.shape != (n,):

@@ -93,7 +93,7 @@ def ensemble_rms(scenario: str, controller: str, overrides: dict | None = None,
     sc = load_scenario(scenario, overrides)
     outcomes = run_tasks(realizations(scenario, controller, overrides, count), workers)
     for o in outcomes:
-        if isinstance(o, SimulationDiverged):
+        if isinstance(o, Exception):
             raise o
     return np.array([o.rms() * UNITS[sc.unit] for o in outcomes])
 
@@ -156,10 +156,10 @@ def _sweep_report(base: Scenario, param: str, values: list[float], controller: s
     k = UNITS[base.unit]
     rms, maxes, status = [], [], []
     for r in outcomes:
-        if isinstance(r, SimulationDiverged):
+        if isinstance(r, Exception):  # diverged, or a plug-in failed in its run
             rms.append(None)
             maxes.append(None)
-            status.append(f"diverged: {r}")
+            status.append(f"{'diverged' if isinstance(r, SimulationDiverged) else 'failed'}: {r}")
         else:
             rms.append([float(x) * k for x in r.rms()])
             maxes.append([float(x) * k for x in r.max_error()])
