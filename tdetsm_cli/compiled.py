@@ -103,11 +103,11 @@ def plant(sc) -> _core.Plant:
     return p
 
 
-def loop(sc, t: np.ndarray, reference, noise: np.ndarray | None, profile: bool = False,
-         plant_: _core.Plant | None = None) -> _core.Loop:
+def loop(sc, t: np.ndarray, reference, noise: np.ndarray | None,
+         profile: bool = False) -> _core.Loop:
     """One run's ``_core.Loop``: its own plant, the instants, the reference and the noise."""
     q_des, qd_des, qdd_des = reference
-    return _core.Loop(plant_ if plant_ is not None else plant(sc), _f(t), _f(q_des), _f(qd_des),
+    return _core.Loop(plant(sc), _f(t), _f(q_des), _f(qd_des),
                       _f(qdd_des), _f(sc.trajectory.start), None if noise is None else _f(noise),
                       _f(sc.encoder.resolution), _f(sc.torque_limit), float(sc.divergence_error),
                       bool(profile))

@@ -124,10 +124,3 @@ def _stamp(result, engine: str, workers: str):
     if hasattr(result, "engine"):
         result.engine, result.workers = engine, workers
     return result
-
-
-def describe() -> dict:
-    """The engines of this installation, for ``bench`` and saved runs."""
-    import os
-    return {"engine": "compiled", "extension": os.path.basename(compiled._core.__file__),
-            "maxj": compiled.MAXJ}

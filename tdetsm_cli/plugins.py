@@ -107,11 +107,18 @@ def _resolve(spec: str) -> Plugin:
     if not callable(factory):
         raise PluginError(f"controller {spec!r}: {attr} is not a class")
     if inspect.isclass(factory):
-        missing = [m for m in ("reset", "step") if not callable(getattr(factory, m, None))]
-        if missing:
-            raise PluginError(f"controller {spec!r}: {attr} does not meet the controller protocol: "
-                              f"no method {' or '.join(missing)} (see tdetsm_cli.plugins)")
+        check_protocol(factory, repr(spec), attr)
     return Plugin(spec, factory)
+
+
+def check_protocol(obj, spec: str, what: str):
+    """``obj`` if it (a controller or its class) has callable ``reset`` and ``step``, else a
+    PluginError naming ``spec`` and ``what`` does not meet the protocol."""
+    missing = [m for m in ("reset", "step") if not callable(getattr(obj, m, None))]
+    if missing:
+        raise PluginError(f"controller {spec}: {what} does not meet the controller protocol: "
+                          f"no method {' or '.join(missing)} (see tdetsm_cli.plugins)")
+    return obj
 
 
 def _load_file(spec: str, where: str):
@@ -173,11 +180,7 @@ def build(plugin: Plugin, sc) -> Any:
     except Exception as exc:  # noqa: BLE001 - the plug-in's own check of its options
         raise PluginError(f"controller {plugin.spec!r}: building it failed: "
                           f"{type(exc).__name__}: {exc}") from None
-    missing = [m for m in ("reset", "step") if not callable(getattr(ctrl, m, None))]
-    if missing:
-        raise PluginError(f"controller {plugin.spec!r}: the object it builds does not meet the "
-                          f"controller protocol: no method {' or '.join(missing)}")
-    return ctrl
+    return check_protocol(ctrl, repr(plugin.spec), "the object it builds")
 
 
 def _option(value):

@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from . import compiled
+from . import compiled, plugins
 from .controllers import TDEController, gains_for
-from .errors import PluginError, ScenarioError, SimulationDiverged, UserInputError
+from .errors import PluginError, ScenarioError, SimulationDiverged
 from .friction import FrictionSolveError
 from .eventplant import EventPlant
 from .plant import Plant
@@ -130,9 +130,6 @@ class SimulationResult:
         return self.saturated.sum(axis=0)
 
 
-LOGGED = ("q", "qd", "y", "tau_cmd", "tau", "n_hat", "injection", "correction", "s", "soft", "hard")
-
-
 def _delay_difference(x: np.ndarray) -> np.ndarray:
     d = np.zeros_like(x)
     d[1:] = x[1:] - x[:-1]
@@ -183,10 +180,10 @@ class Prepared:
 
     def __init__(self, sc: Scenario, controller, seed: int | None, profile: bool = False,
                  engine: str = "auto"):
-        from . import engines, plugins
+        from . import engines
         self.start = time.perf_counter()
         self.sc, self.profile = sc, profile
-        self.gains = self.plugin = self.instance = None
+        self.gains = self.instance = None
         if isinstance(controller, str):
             self.label = controller
             if plugins.is_builtin(controller):
@@ -195,15 +192,10 @@ class Prepared:
                                         "controller needs it")
                 self.gains = gains_for(controller, sc.gains)
             else:
-                self.plugin = plugins.resolve(controller)
-                self.instance = plugins.build(self.plugin, sc)
+                self.instance = plugins.build(plugins.resolve(controller), sc)
         else:
-            missing = [m for m in ("reset", "step") if not callable(getattr(controller, m, None))]
-            if missing:
-                raise UserInputError(f"controller {controller!r}: does not meet the controller "
-                                     f"protocol: no method {' or '.join(missing)}")
             self.label = str(getattr(controller, "name", type(controller).__name__))
-            self.instance = controller
+            self.instance = plugins.check_protocol(controller, repr(controller), "it")
         self.spec = None if self.gains is not None else self.label  # what errors name
         self.t = control_instants(sc)
         self.reference = sc.trajectory.sample(self.t)
@@ -286,7 +278,7 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
     rows = [list(r) for r in reference]  # rows of a list: cheaper to index than an array's
     q_des, qd_des, qdd_des = rows
     tau_prev = np.zeros(n)  # tau0: the start-up torque (a cold start)
-    logged = {name: [] for name in TERMS}
+    logged = {name: [] for name in plugins.TERMS}
     has_terms = None
     clock = time.perf_counter
     t_ctrl = 0.0
@@ -314,7 +306,7 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
         if tau is None:
             break
         if has_terms is None:
-            has_terms = all(hasattr(ctrl, name) for name in TERMS)
+            has_terms = all(hasattr(ctrl, name) for name in plugins.TERMS)
         if has_terms:
             for name, values in logged.items():
                 values.append(getattr(ctrl, name))
@@ -327,8 +319,6 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
             terms[name][:len(values)] = values
     return terms, t_ctrl
 
-
-TERMS = ("n_hat", "injection", "correction", "s")
 
 
 class PyLoop:

@@ -152,7 +152,6 @@ tdetsm::PlantSpec plant_spec(const In& joint_type, const In& parent, const In& a
 
 struct Controller {  // the compiled TDEController, as a Python object of the plug-in protocol
   tdetsm::TDEController c;
-  bool have_terms = false;
 };
 
 }  // namespace
@@ -400,7 +399,6 @@ NB_MODULE(_core, m) {
              c.c.step(check<double>(y, fn, "y", {n}), check<double>(q_d, fn, "q_d", {n}),
                       check<double>(qd_d, fn, "qd_d", {n}), check<double>(qdd_d, fn, "qdd_d", {n}),
                       tau_prev ? check<double>(*tau_prev, fn, "tau_prev", {n}) : nullptr, tau);
-             c.have_terms = true;
              return out<double>(tau, -1, n);
            },
            "y"_a, "q_d"_a, "qd_d"_a, "qdd_d"_a, "tau_prev"_a.none())
