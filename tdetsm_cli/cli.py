@@ -93,7 +93,7 @@ def check_controller(spec: str, option: str) -> str:
         try:
             resolve(spec)
         except UserInputError as exc:
-            raise UserInputError(f"{option} {spec}: {exc}") from None
+            raise UserInputError(f"{option}: {exc}") from None
     return spec
 
 
