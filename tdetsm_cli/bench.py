@@ -76,12 +76,13 @@ def single_case(name: str, controller: str, duration: float | None = None) -> di
 
 def plugin_case(name: str, controller: str, duration: float | None = None) -> dict:
     """The Python controller as a plug-in over the compiled plant against the Python engine
-    and the all-compiled run, in this process: wall time per control period of each, the
-    ratios, and how far the plug-in run's positions are from the Python engine's."""
+    and the all-compiled run, in this process: wall time per control period of each (median
+    of three runs), the ratios, and how far the plug-in run's positions are from the Python
+    engine's."""
     import numpy as np
     values, origin = _values(duration)
     sc = load_scenario(name, values, origin)
-    python, py_res = _timed(sc, controller, "python", 1)
+    python, py_res = _timed(sc, controller, "python", 3)
     plugin, pl_res = _timed(sc, controller, "compiled-plant", 3)
     whole, _ = _timed(sc, controller, "compiled", 3)
     periods = len(py_res.t)

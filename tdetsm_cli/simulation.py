@@ -20,6 +20,7 @@ these runs a case is decided in ``engines.py``.  The sensor noise of a run is dr
 
 from __future__ import annotations
 
+import operator
 import time
 from dataclasses import dataclass, field
 
@@ -273,28 +274,29 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
 
     ``loop`` is a ``_core.Loop`` (the compiled plant) or a ``PyLoop``; ``spec`` names a
     plug-in (None for the built-in controller), whose failures are raised as PluginError.
-    Returns the controller's logged terms (NaN where it has none) and its time, s."""
+    Returns the controller's logged terms (NaN where it has none) and its time, s.
+
+    This is a plug-in's hot path: the work per period is the controller's and the loop's
+    (measured in ``tdetsm bench --plugin``); the terms are gathered into flat lists and
+    shaped once at the end."""
     n = loop.n
-    rows = [list(r) for r in reference]  # rows of a list: cheaper to index than an array's
-    q_des, qd_des, qdd_des = rows
+    q_des, qd_des, qdd_des = (list(r) for r in reference)  # a list's rows index cheaply
     tau_prev = np.zeros(n)  # tau0: the start-up torque (a cold start)
-    logged = {name: [] for name in plugins.TERMS}
-    has_terms = None
+    sense, actuate, step = loop.sense, loop.actuate, ctrl.step
+    flat = {name: [] for name in plugins.TERMS}
+    extend = [values.extend for values in flat.values()]
+    terms_of = None  # after the first step: the getter of the four terms, or False
     clock = time.perf_counter
     t_ctrl = 0.0
-    while (y := loop.sense()) is not None:
-        k = loop.k
+    k = 0
+    if (y := sense()) is not None:
+        _call(spec, "reset", t[0], ctrl.reset, y, tau_prev)
+    while y is not None:
         c0 = clock() if profile else 0.0
-        stage = "reset"
         try:
-            if k == 0:
-                ctrl.reset(y, tau_prev)
-            stage = "step"
-            tau_cmd = ctrl.step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
+            tau_cmd = step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
         except Exception as exc:  # noqa: BLE001 - a plug-in's failure, named; ours propagate
-            if spec is None:
-                raise
-            raise_plugin(spec, f"{stage} raised at t = {t[k]:.4f} s: {type(exc).__name__}: {exc}")
+            _failed(spec, "step", t[k], exc)
         if spec is not None:
             tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
             if tau_cmd.shape != (n,):
@@ -302,23 +304,39 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
                              f"t = {t[k]:.4f} s; expected ({n},), one per joint")
         if profile:
             t_ctrl += clock() - c0
-        tau = loop.actuate(tau_cmd)
+        tau = actuate(tau_cmd)
         if tau is None:
             break
-        if has_terms is None:
-            has_terms = all(hasattr(ctrl, name) for name in plugins.TERMS)
-        if has_terms:
-            for name, values in logged.items():
-                values.append(getattr(ctrl, name))
+        if terms_of is None:  # logged where the controller has all four, one per joint
+            has = all(np.shape(getattr(ctrl, name, None)) == (n,) for name in plugins.TERMS)
+            terms_of = has and operator.attrgetter(*plugins.TERMS)
+        if terms_of:
+            for ext, values in zip(extend, terms_of(ctrl)):
+                ext(values)
         tau_prev = tau
-    K = len(rows[0])
+        k += 1
+        y = sense()
+    K = len(q_des)
     terms = {}
-    for name, values in logged.items():
+    for name, values in flat.items():
         terms[name] = np.full((K, n), np.nan)
-        if values:
-            terms[name][:len(values)] = values
+        if values and len(values) == k * n:  # else a term changed its length: not logged
+            terms[name][:k] = np.array(values, dtype=float).reshape(k, n)
     return terms, t_ctrl
 
+
+def _call(spec: str | None, stage: str, tk: float, method, *args):
+    try:
+        return method(*args)
+    except Exception as exc:  # noqa: BLE001
+        _failed(spec, stage, tk, exc)
+
+
+def _failed(spec: str | None, stage: str, tk: float, exc: Exception):
+    """A plug-in's exception as a PluginError naming it; the built-in controller's propagates."""
+    if spec is None:
+        raise exc
+    raise_plugin(spec, f"{stage} raised at t = {tk:.4f} s: {type(exc).__name__}: {exc}")
 
 
 class PyLoop:
