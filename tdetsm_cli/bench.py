@@ -74,26 +74,36 @@ def single_case(name: str, controller: str, duration: float | None = None) -> di
     }
 
 
-def plugin_case(name: str, controller: str, duration: float | None = None) -> dict:
+def plugin_case(name: str, controller: str, duration: float | None = None,
+                rounds: int = 5) -> dict:
     """The Python controller as a plug-in over the compiled plant against the Python engine
-    and the all-compiled run, in this process: wall time per control period of each (median
-    of three runs), the ratios, and how far the plug-in run's positions are from the Python
-    engine's."""
+    and the all-compiled run, in this process: wall time per control period of each and the
+    ratios, each the median over ``rounds`` rounds that run the three one after the other (so
+    that a slow spell of a shared machine falls on all three of a round, not on one case); and
+    how far the plug-in run's positions are from the Python engine's."""
     import numpy as np
     values, origin = _values(duration)
     sc = load_scenario(name, values, origin)
-    python, py_res = _timed(sc, controller, "python", 3)
-    plugin, pl_res = _timed(sc, controller, "compiled-plant", 3)
-    whole, _ = _timed(sc, controller, "compiled", 3)
-    periods = len(py_res.t)
+    walls = {"python": [], "compiled-plant": [], "compiled": []}
+    results = {}
+    for _ in range(rounds):
+        for engine_name, wall in walls.items():
+            t0 = time.perf_counter()
+            results[engine_name] = simulate(sc, controller, engine=engine_name)
+            wall.append(time.perf_counter() - t0)
+    python, plugin, whole = (np.array(w) for w in walls.values())
+    periods = len(results["python"].t)
     return {
         "name": sc.name, "controller": controller, "case": "plug-in", "periods": periods,
-        "python_us_per_period": 1e6 * python / periods,
-        "plugin_us_per_period": 1e6 * plugin / periods,
-        "compiled_us_per_period": 1e6 * whole / periods,
-        "plugin_speedup_over_python": python / plugin,
-        "compiled_speedup_over_plugin": plugin / whole,
-        "max_q_difference_rad": float(np.max(np.abs(pl_res.q - py_res.q))),
+        "rounds": rounds,
+        "python_us_per_period": 1e6 * float(np.median(python)) / periods,
+        "plugin_us_per_period": 1e6 * float(np.median(plugin)) / periods,
+        "compiled_us_per_period": 1e6 * float(np.median(whole)) / periods,
+        "plugin_speedup_over_python": float(np.median(python / plugin)),
+        "plugin_speedup_range": [float(np.min(python / plugin)), float(np.max(python / plugin))],
+        "compiled_speedup_over_plugin": float(np.median(plugin / whole)),
+        "max_q_difference_rad": float(np.max(np.abs(results["compiled-plant"].q
+                                                     - results["python"].q))),
     }
 
 

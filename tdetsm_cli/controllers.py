@@ -88,24 +88,24 @@ class TDEController:
     (M_bar u_0), ``correction`` (M_bar beta sig(s)^gamma, the TSM torque) and ``s``.
 
     The arithmetic runs joint by joint on Python floats: on arrays of 2 to 7 joints NumPy's
-    per-call cost is most of the time (a step took 12 us, now 4 us on sim-two).  The
+    per-call cost is most of the time (a step took 12 us, now 2.5 us on sim-two).  The
     operations and their order are those of the vector form in the module docstring, and
     ``|s|^gamma`` is libm's pow, as in the compiled controller (core/controller.hpp).
     """
 
     def __init__(self, gains: Gains):
         self.g = gains
-        self._started = False
-        self._gains = [np.asarray(x, dtype=float).tolist()
-                       for x in (gains.m_bar, gains.k_p, gains.k_d, gains.beta, gains.gamma)]
         L = float(gains.period)
+        self._L, self._LL, self._half_L = L, L * L, 0.5 * L
+        self._joints = list(zip(*(np.asarray(x, dtype=float).tolist() for x in
+                                  (gains.m_bar, gains.k_p, gains.k_d, gains.beta, gains.gamma))))
         a = None if gains.lpf_cutoff is None else float(gains.lpf_cutoff) * L  # alpha' = alpha L
         self._lpf = None if a is None else (a / (1.0 + a), 1.0 / (1.0 + a))
+        self._started = False
 
     def reset(self, y0: np.ndarray, tau0: np.ndarray | None = None) -> None:
         """Start from the first measurement y0, the arm assumed at rest before it."""
-        self.y1 = np.array(y0, dtype=float).tolist()  # y_{t-L}
-        self.y2 = list(self.y1)  # y_{t-2L}
+        self.y1 = self.y2 = np.array(y0, dtype=float).tolist()  # y_{t-L}, y_{t-2L}
         n = len(self.y1)
         self.tau0 = [0.0] * n if tau0 is None else np.array(tau0, dtype=float).tolist()
         self._started = False
@@ -124,47 +124,35 @@ class TDEController:
         tau_prev : the torque applied over the last period (None at the first sample, when the
         start-up torque is used).
         """
-        L = self.g.period
-        LL = L * L
-        half_L = 0.5 * L
+        L, LL, lpf = self._L, self._LL, self._lpf
         y, q_d, qd_d, qdd_d = y.tolist(), q_d.tolist(), qd_d.tolist(), qdd_d.tolist()
         tp = self.tau0 if tau_prev is None else tau_prev.tolist()
-        m_bar, k_p, k_d, beta, gamma = self._gains
-        y1, y2 = self.y1, self.y2
-        first = not self._started
-        if first:
-            self.e0, self.e_dot0, self.int_e = [], [], []
-        else:
-            e_prev, int_prev = self.e_prev, self.int_e
-            self.int_e = []
-        e0, e_dot0, int_e = self.e0, self.e_dot0, self.int_e
-        tau, n_hat, injection, correction, s_out, e_out = [], [], [], [], [], []
-        for i in range(len(y)):
-            qdd_past = (y[i] - 2.0 * y1[i] + y2[i]) / LL  # (14)
-            e = q_d[i] - y[i]
-            e_dot = qd_d[i] - (y[i] - y1[i]) / L
-            if first:
-                e0.append(e)
-                e_dot0.append(e_dot)
-                int_e.append(0.0)
-            else:
-                int_e.append(int_prev[i] + half_L * (e + e_prev[i]))  # trapezoidal rule
-            e_out.append(e)
-            s = (e_dot - e_dot0[i]) + k_d[i] * (e - e0[i]) + k_p[i] * int_e[i]  # (3)
-            u0 = qdd_d[i] + k_d[i] * e_dot + k_p[i] * e  # (8)
+        y1 = self.y1
+        if self._started:
+            h = self._half_L
+        else:  # s starts here: e(0), e_dot(0) and the integral's 0 (h = 0 keeps it 0.0)
+            self.e0 = [q - yi for q, yi in zip(q_d, y)]
+            self.e_dot0 = [qd - (yi - y1i) / L for qd, yi, y1i in zip(qd_d, y, y1)]
+            self.e_prev, self.int_e, h = self.e0, [0.0] * len(y), 0.0
+            self._started = True
+        rows = []
+        for yi, y1i, y2i, q, qd, qdd, tpi, ep, ip, e0, ed0, (mb, kp, kd, b, g) in zip(
+                y, y1, self.y2, q_d, qd_d, qdd_d, tp, self.e_prev, self.int_e, self.e0,
+                self.e_dot0, self._joints):
+            qdd_past = (yi - 2.0 * y1i + y2i) / LL  # (14)
+            e = q - yi
+            e_dot = qd - (yi - y1i) / L
+            ie = ip + h * (e + ep)  # the trapezoidal rule
+            s = (e_dot - ed0) + kd * (e - e0) + kp * ie  # (3)
+            u0 = qdd + kd * e_dot + kp * e  # (8)
             sgn = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else s)  # np.sign
-            v = beta[i] * (abs(s) ** gamma[i] * sgn)  # (7), (9)
-            estimate = tp[i] - m_bar[i] * qdd_past  # (11)-(12)
-            t = estimate + m_bar[i] * (u0 + v)  # (13)
-            if self._lpf is not None:
-                t = self._lpf[0] * t + self._lpf[1] * tp[i]  # (35) with (34) as input
-            tau.append(t)
-            n_hat.append(estimate)
-            injection.append(m_bar[i] * u0)
-            correction.append(m_bar[i] * v)
-            s_out.append(s)
-        self._started = True
-        self.e_prev = e_out
+            v = b * (abs(s) ** g * sgn)  # (7), (9)
+            estimate = tpi - mb * qdd_past  # (11)-(12)
+            t = estimate + mb * (u0 + v)  # (13)
+            if lpf is not None:
+                t = lpf[0] * t + lpf[1] * tpi  # (35) with (34) as input
+            rows.append((t, estimate, mb * u0, mb * v, s, e, ie))
+        (tau, self.n_hat, self.injection, self.correction, self.s, self.e_prev,
+         self.int_e) = zip(*rows)
         self.y2, self.y1 = y1, y
-        self.s, self.n_hat, self.injection, self.correction = s_out, n_hat, injection, correction
         return np.array(tau)

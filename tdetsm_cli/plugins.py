@@ -21,8 +21,9 @@ Construction: each parameter of ``__init__`` is filled by name from the scenario
 that the law does not take, or a parameter without a default that nothing fills, is an error
 naming it.  Lists of numbers arrive as float arrays.
 
-After ``step``, attributes ``n_hat``, ``injection``, ``correction`` and ``s`` ((n,) each) are
-logged where the law has them (the TDE terms of Figs. 3-4); elsewhere those logs are NaN.
+Attributes ``n_hat``, ``injection``, ``correction`` and ``s`` (the TDE terms of Figs. 3-4)
+are logged, each one that the law has as n numbers after every ``step``; a term it lacks at
+any step, or has at another length, is NaN throughout.
 
 Specs (``--controller``, ``control.controllers``, a batch file's ``controllers``):
 

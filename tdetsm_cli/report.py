@@ -140,15 +140,20 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
     plugins = [r for r in rows if r.get("case") == "plug-in"]
     if plugins:
         table = Table(title="The Python eq. (13) as a plug-in over the compiled plant",
-                      caption="us per control period, one process; speed-up = Python engine / "
-                              "plug-in; max |dq| = the plug-in run against the Python engine's",
+                      caption="us per control period, one process, medians of rounds that run "
+                              "the three in turn; speed-up = Python engine / plug-in per round "
+                              "(median, and the range over the rounds); max |dq| = the plug-in "
+                              "run against the Python engine's",
                       caption_justify="left")
-        for name in ("case", "Python engine", "plug-in", "all compiled", "speed-up", "max |dq| rad"):
+        for name in ("case", "Python engine", "plug-in", "all compiled", "speed-up", "range",
+                     "max |dq| rad"):
             table.add_column(name, justify="left" if name == "case" else "right")
         for r in plugins:
+            low, high = r["plugin_speedup_range"]
             table.add_row(f"{r['name']} {r['controller']}", f"{r['python_us_per_period']:.1f}",
                           f"{r['plugin_us_per_period']:.1f}", f"{r['compiled_us_per_period']:.1f}",
-                          f"{r['plugin_speedup_over_python']:.1f}x", f"{r['max_q_difference_rad']:.1e}")
+                          f"{r['plugin_speedup_over_python']:.1f}x", f"{low:.1f}-{high:.1f}",
+                          f"{r['max_q_difference_rad']:.1e}")
         console.print(table)
     batches = [r for r in rows if "runs" in r]
     if not batches:

@@ -12,7 +12,8 @@ position, not the measurement).
 The loop is split around the controller: ``loop.sense()`` checks the state and measures,
 ``loop.actuate(tau)`` saturates, holds the torque over the period and logs.  ``drive`` below
 steps any controller object between the two, over the compiled loop (``_core.Loop``, the
-compiled plant) or its Python reference (``PyLoop``, the Python plant).  A built-in
+compiled plant, whose ``drive`` runs the periods in C++) or its Python reference (``PyLoop``,
+the Python plant, whose periods are ``periods`` below).  A built-in
 controller runs the same loop wholly in the compiled core (``_core.ClosedLoop``).  Which of
 these runs a case is decided in ``engines.py``.  The sensor noise of a run is drawn up front
 (``Encoder.draw_noise``), so every engine sees the same numbers.
@@ -20,7 +21,6 @@ these runs a case is decided in ``engines.py``.  The sensor noise of a run is dr
 
 from __future__ import annotations
 
-import operator
 import time
 from dataclasses import dataclass, field
 
@@ -274,55 +274,89 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
 
     ``loop`` is a ``_core.Loop`` (the compiled plant) or a ``PyLoop``; ``spec`` names a
     plug-in (None for the built-in controller), whose failures are raised as PluginError.
-    Returns the controller's logged terms (NaN where it has none) and its time, s.
+    After the first measurement and ``reset``, the periods run in ``loop.drive``: the compiled
+    loop's, in C++, or ``periods`` below (PyLoop's, and the reference the compiled one is
+    held to, bit for bit).  Returns the controller's logged terms (NaN where it has none) and
+    its time in ``step``, s."""
+    n, K = loop.n, len(t)
+    rows = [list(r) for r in reference]  # the reference's read-only rows, indexed cheaply
+    tau0 = np.zeros(n)  # the start-up torque (a cold start)
+    terms = {name: np.full((K, n), np.nan) for name in plugins.TERMS}
+    if (y := loop.sense()) is None:
+        return terms, 0.0
+    _call(spec, "reset", t[0], ctrl.reset, y, tau0)
+    got = loop.drive(ctrl, *rows, y, tau0, profile)
+    k = got["periods"]
+    if got["failure"] is not None:
+        kind, detail = got["failure"]
+        if kind == "raised":
+            _failed(spec, "step", t[k], detail)
+        what = (f"a torque of shape {detail}" if kind == "shape" else
+                f"a {detail}, not an array of numbers")
+        raise_plugin(spec, f"step returned {what} at t = {t[k]:.4f} s; expected ({n},), "
+                     "one torque per joint")
+    for name, values in got["terms"].items():
+        terms[name][:k] = values
+    return terms, got["seconds"]
 
-    This is a plug-in's hot path: the work per period is the controller's and the loop's
-    (measured in ``tdetsm bench --plugin``); the terms are gathered into flat lists and
-    shaped once at the end."""
-    n = loop.n
-    q_des, qd_des, qdd_des = (list(r) for r in reference)  # a list's rows index cheaply
-    tau_prev = np.zeros(n)  # tau0: the start-up torque (a cold start)
+
+def periods(loop, ctrl, q_des, qd_des, qdd_des, y, tau_prev, profile: bool = False) -> dict:
+    """``_core.Loop.drive`` in Python: step ``ctrl`` from the measurement ``y`` and its
+    ``tau_prev`` until the loop ends or stops.  The torque is whatever ``np.asarray`` makes
+    float64 of shape (n,); after each period each of plugins.TERMS the controller has as n
+    numbers is gathered, and one it lacks at any period is not logged.
+
+    A plug-in's hot path: the terms are gathered flat and shaped once at the end."""
+    n, k0 = loop.n, loop.k
     sense, actuate, step = loop.sense, loop.actuate, ctrl.step
     flat = {name: [] for name in plugins.TERMS}
-    extend = [values.extend for values in flat.values()]
-    terms_of = None  # after the first step: the getter of the four terms, or False
     clock = time.perf_counter
-    t_ctrl = 0.0
-    k = 0
-    if (y := sense()) is not None:
-        _call(spec, "reset", t[0], ctrl.reset, y, tau_prev)
-    while y is not None:
+    seconds, failure = 0.0, None
+    while True:
+        k = loop.k
         c0 = clock() if profile else 0.0
         try:
             tau_cmd = step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
-        except Exception as exc:  # noqa: BLE001 - a plug-in's failure, named; ours propagate
-            _failed(spec, "step", t[k], exc)
-        if spec is not None:
-            tau_cmd = np.asarray(tau_cmd, dtype=np.float64)
-            if tau_cmd.shape != (n,):
-                raise_plugin(spec, f"step returned a torque of shape {tau_cmd.shape} at "
-                             f"t = {t[k]:.4f} s; expected ({n},), one per joint")
-        if profile:
-            t_ctrl += clock() - c0
-        tau = actuate(tau_cmd)
-        if tau is None:
+        except Exception as exc:  # noqa: BLE001 - the controller's failure, named by drive
+            failure = ("raised", exc)
             break
-        if terms_of is None:  # logged where the controller has all four, one per joint
-            has = all(np.shape(getattr(ctrl, name, None)) == (n,) for name in plugins.TERMS)
-            terms_of = has and operator.attrgetter(*plugins.TERMS)
-        if terms_of:
-            for ext, values in zip(extend, terms_of(ctrl)):
-                ext(values)
-        tau_prev = tau
-        k += 1
-        y = sense()
-    K = len(q_des)
-    terms = {}
-    for name, values in flat.items():
-        terms[name] = np.full((K, n), np.nan)
-        if values and len(values) == k * n:  # else a term changed its length: not logged
-            terms[name][:k] = np.array(values, dtype=float).reshape(k, n)
-    return terms, t_ctrl
+        try:
+            torque = np.asarray(tau_cmd, dtype=np.float64)
+        except Exception:  # noqa: BLE001
+            failure = ("type", type(tau_cmd).__name__)
+            break
+        if torque.shape != (n,):
+            failure = ("shape", torque.shape)
+            break
+        if profile:
+            seconds += clock() - c0
+        if (tau_prev := actuate(torque)) is None:
+            break
+        for name in list(flat):
+            values = _numbers(getattr(ctrl, name, None), n)
+            if values is None:
+                del flat[name]
+            else:
+                flat[name].extend(values)
+        if (y := sense()) is None:
+            break
+    done = loop.k - k0
+    terms = {name: np.array(values, dtype=float).reshape(done, n) for name, values in flat.items()}
+    return {"periods": done, "terms": terms, "seconds": seconds, "failure": failure}
+
+
+def _numbers(value, n: int) -> list | None:
+    """``value`` as n floats (a float64 vector, or a sequence of n items float() takes), or
+    None: Loop.drive's rule for a logged term."""
+    if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.ndim == 1:
+        return value.tolist() if value.shape[0] == n else None
+    if type(value) is tuple and len(value) == n and all(type(v) is float for v in value):
+        return value  # the built-in controller's terms: the common case, taken as they are
+    try:
+        values = [float(v) for v in value]
+    except Exception:  # noqa: BLE001 - not numbers: not logged
+        return None
+    return values if len(values) == n else None
 
 
 def _call(spec: str | None, stage: str, tk: float, method, *args):
@@ -411,6 +445,10 @@ class PyLoop:
             self.times["plant"] += c1 - c0
             self.times["bookkeeping"] += time.perf_counter() - c1
         return tau
+
+    def drive(self, ctrl, q_des, qd_des, qdd_des, y, tau_prev, profile: bool = False) -> dict:
+        """The periods, as ``_core.Loop.drive``: ``periods`` over this loop."""
+        return periods(self, ctrl, q_des, qd_des, qdd_des, y, tau_prev, profile)
 
     def log(self) -> dict:
         out = {k: v[:self.K] for k, v in self._log.items()}

@@ -14,7 +14,7 @@ import pytest
 from tdetsm_cli import compiled, load_scenario, simulate
 from tdetsm_cli.controllers import Gains, TDEController, gains_for
 from tdetsm_cli.errors import PluginError, ScenarioError
-from tdetsm_cli.simulation import Prepared, drive
+from tdetsm_cli.simulation import Prepared, drive, periods
 
 from test_cli import ENV, tdetsm
 
@@ -108,6 +108,26 @@ def test_the_plugin_run_and_the_python_engine_differ_by_the_plants_round_off(plu
     assert np.array_equal(fast.qd == 0.0, ref.qd == 0.0) and (fast.qd == 0.0).any()
 
 
+def test_on_a_whole_puma_run_the_two_plants_differ_only_as_round_off_grows():
+    """The bound of the plug-in run against the Python engine over puma's 21 s, where the
+    plants' round-off does not stay at 1e-14: stick-slip events amplify it (1e-7 rad by
+    t = 6.08 s).  Until the first measurement that differs (one encoder count), the torques
+    are the same to the bit, so the difference is the plants' alone; after it, the runs
+    stay within 10 counts of each other (4.5 seen) and their RMS errors within 1 % (0.4 %
+    seen): two equally valid runs of a loop that is sensitive to one count."""
+    sc = load_scenario("puma")
+    a = simulate(sc, "tsm", engine="compiled-plant")
+    b = simulate(sc, "tsm", engine="python")
+    assert (a.engine, b.engine) == ("compiled-plant", "python")
+    differ = (a.y != b.y).any(axis=1)
+    k = int(np.argmax(differ)) if differ.any() else len(a.t)
+    assert 0 < k < len(a.t)  # it does happen on this run (t = 6.075 s), so the bound is used
+    assert np.array_equal(a.tau_cmd[:k], b.tau_cmd[:k]) and np.array_equal(a.y[:k], b.y[:k])
+    count = sc.encoder.resolution
+    assert np.all(np.abs(a.q - b.q) <= 10 * count)
+    assert np.allclose(a.rms(), b.rms(), rtol=0.01, atol=0.0)
+
+
 def test_drive_over_the_compiled_loop_is_the_closed_loop_bit_for_bit():
     """The Python driver with the compiled controller object equals _core.run_batch."""
     sc = load_scenario("sim-one", {"run.duration": 2.0})
@@ -121,6 +141,118 @@ def test_drive_over_the_compiled_loop_is_the_closed_loop_bit_for_bit():
     for key in ("q", "qd", "y", "tau", "soft", "hard"):
         assert np.array_equal(getattr(a, key), log[key]), key
     assert np.array_equal(a.s, terms["s"]) and np.array_equal(a.n_hat, terms["n_hat"])
+
+
+class _Law:
+    """A PD law of numpy arrays; its variants below are the ways a plug-in returns a torque
+    and keeps its terms that the C++ driver must read as the Python one does."""
+    def __init__(self, n, after=None):
+        self.k, self.after = 0, after
+    def reset(self, y0, tau0):
+        self.y1 = y0.copy()
+    def torque(self, y, q_d, qd_d):
+        tau = 900.0 * (q_d - y) + 60.0 * (qd_d - (y - self.y1) / 1e-3)
+        self.y1, self.k = y.copy(), self.k + 1
+        return tau
+    def step(self, y, q_d, qd_d, qdd_d, tau_prev):
+        tau = self.torque(y, q_d, qd_d)
+        self.n_hat, self.s = tau_prev.copy(), (q_d - y)[::-1]  # a float64 view with a stride
+        self.injection = [int(round(v)) for v in tau]  # ints: float() takes them
+        self.correction = tau.astype(np.float32)  # another dtype
+        if self.after is not None and self.k > self.after:
+            self.s = self.s[:1]  # a term that changes its length: not logged at all
+            del self.injection  # a term that goes: not logged at all
+        return tau
+
+
+class _AsList(_Law):
+    def step(self, y, q_d, qd_d, qdd_d, tau_prev):
+        return self.torque(y, q_d, qd_d).tolist()
+
+
+class _Float32Strided(_Law):
+    def step(self, y, q_d, qd_d, qdd_d, tau_prev):
+        return np.repeat(self.torque(y, q_d, qd_d).astype(np.float32), 2)[::2]
+
+
+class _Fails(_Law):
+    def __init__(self, n, how):
+        super().__init__(n)
+        self.how = how
+    def step(self, y, q_d, qd_d, qdd_d, tau_prev):
+        tau = self.torque(y, q_d, qd_d)
+        if self.k < 30:
+            return tau
+        return {"raise": lambda: 1 / 0, "shape": lambda: np.zeros((len(y), 1)),
+                "scalar": lambda: 3.0, "text": lambda: "torque", "none": lambda: None,
+                "nan": lambda: tau * np.nan}[self.how]()
+
+
+@pytest.mark.parametrize("make", [
+    lambda n, g: TDEController(g), lambda n, g: compiled.tde_controller(g),
+    lambda n, g: _Law(n), lambda n, g: _Law(n, after=50), lambda n, g: _AsList(n),
+    lambda n, g: _Float32Strided(n), *(
+        (lambda how: lambda n, g: _Fails(n, how))(how)
+        for how in ("raise", "shape", "scalar", "text", "none", "nan"))])
+def test_the_compiled_driver_is_the_python_driver_bit_for_bit(make):
+    """_core.Loop.drive (C++) and simulation.periods (Python), each over a compiled loop of its
+    own: the same periods, torques, logs and logged terms to the bit, the same failure."""
+    sc = load_scenario("sim-two", {"run.duration": 0.3, "startup.hold": 0.1})
+    p = Prepared(sc, "tsm", None)
+    rows = [list(r) for r in p.reference]
+    got = []
+    for run in ("compiled", "python"):
+        loop = compiled.loop(sc, p.t, p.reference, p.noise)
+        ctrl = make(sc.n, p.gains)
+        y = loop.sense()
+        ctrl.reset(y, np.zeros(sc.n))
+        args = (ctrl, *rows, y, np.zeros(sc.n))
+        out = loop.drive(*args) if run == "compiled" else periods(loop, *args)
+        got.append((out, loop.log(), loop.status))
+    (a, log_a, status_a), (b, log_b, status_b) = got
+    assert a["periods"] == b["periods"] > 0 and status_a == status_b
+    assert sorted(a["terms"]) == sorted(b["terms"])
+    for name in a["terms"]:
+        assert np.array_equal(a["terms"][name], b["terms"][name]), name
+    for key in log_a:
+        assert np.array_equal(log_a[key], log_b[key]), key
+    fa, fb = a["failure"], b["failure"]
+    assert (fa is None) == (fb is None)
+    if fa is not None:
+        assert fa[0] == fb[0] and repr(fa[1]) == repr(fb[1]), (fa, fb)
+
+
+def test_the_terms_rule_and_interrupts_in_the_compiled_driver():
+    """What is logged: a term the law has as n numbers after every step (a strided view, ints,
+    float32 alike); a term that changes length or goes is not logged.  Ctrl-C in a law stops
+    the run as Ctrl-C, not as the law's failure."""
+    sc = load_scenario("sim-two", {"run.duration": 0.3, "startup.hold": 0.1})
+    p = Prepared(sc, "tsm", None)
+    rows = [list(r) for r in p.reference]
+
+    def run(ctrl):
+        loop = compiled.loop(sc, p.t, p.reference, p.noise)
+        y = loop.sense()
+        ctrl.reset(y, np.zeros(sc.n))
+        return loop.drive(ctrl, *rows, y, np.zeros(sc.n)), loop.log()
+
+    full, log = run(_Law(sc.n))
+    k = full["periods"]
+    assert k == len(p.t) and sorted(full["terms"]) == ["correction", "injection", "n_hat", "s"]
+    assert np.array_equal(full["terms"]["s"][:, ::-1], p.reference[0] - log["y"])
+    assert np.array_equal(full["terms"]["n_hat"][1:], log["tau"][:-1])
+    assert np.array_equal(full["terms"]["correction"], log["tau_cmd"].astype(np.float32))
+    assert np.array_equal(full["terms"]["injection"], np.round(log["tau_cmd"]))
+    assert sorted(run(_Law(sc.n, after=50))[0]["terms"]) == ["correction", "n_hat"]
+
+    class Interrupted(_Law):
+        def step(self, y, q_d, qd_d, qdd_d, tau_prev):
+            if self.k > 20:
+                raise KeyboardInterrupt
+            return self.torque(y, q_d, qd_d)
+
+    with pytest.raises(KeyboardInterrupt):
+        run(Interrupted(sc.n))
 
 
 def test_nothing_handed_to_a_plugin_reaches_the_model(plugin_file):

@@ -154,6 +154,139 @@ struct Controller {  // the compiled TDEController, as a Python object of the pl
   tdetsm::TDEController c;
 };
 
+// ---- Loop.drive: the periods of simulation.py's driver in C++, around a Python controller --
+// simulation.periods() is the reference; tests/test_plugins.py holds the two bit for bit.
+
+// A new NumPy float64 vector holding data[0..n): numpy.empty(n), filled through the buffer
+// protocol (about a third of the cost of an ndarray wrapped around a capsule).
+nb::object fresh(const nb::object& empty, const nb::object& size, const double* data, long n) {
+  nb::object a = empty(size);
+  Py_buffer view;
+  if (PyObject_GetBuffer(a.ptr(), &view, PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) != 0)
+    throw nb::python_error();
+  std::memcpy(view.buf, data, sizeof(double) * size_t(n));
+  PyBuffer_Release(&view);
+  return a;
+}
+
+// obj's n numbers into out when it is a float64 NumPy vector of n (any stride); -1 when it is
+// not a float64 vector at all, 0 when it is one of another length.
+int read_vector(PyObject* obj, PyTypeObject* ndarray, long n, double* out) {
+  nb::ndarray<const double, nb::ndim<1>, nb::device::cpu> a;
+  if (!PyObject_TypeCheck(obj, ndarray) || !nb::try_cast(nb::handle(obj), a, false)) return -1;
+  if (long(a.shape(0)) != n) return 0;
+  for (long i = 0; i < n; ++i) out[i] = a.data()[i * a.stride(0)];
+  return 1;
+}
+
+// n numbers read from `obj` into out: a float64 vector (any stride), or a sequence of n
+// items that float() takes.  False (and no Python error left set) where it is neither.
+bool read_numbers(PyObject* obj, PyTypeObject* ndarray, long n, double* out) {
+  const int vector = read_vector(obj, ndarray, n, out);
+  if (vector >= 0) return vector == 1;
+  PyObject* seq = PySequence_Fast(obj, "");
+  if (!seq) {
+    PyErr_Clear();
+    return false;
+  }
+  bool ok = PySequence_Fast_GET_SIZE(seq) == n;
+  PyObject** items = PySequence_Fast_ITEMS(seq);
+  for (long i = 0; ok && i < n; ++i) {
+    out[i] = PyFloat_AsDouble(items[i]);
+    if (out[i] == -1.0 && PyErr_Occurred()) {
+      PyErr_Clear();
+      ok = false;
+    }
+  }
+  Py_DECREF(seq);
+  return ok;
+}
+
+// The exception a controller raised: an Exception is returned (the run stops and names it),
+// anything else (KeyboardInterrupt, SystemExit) propagates.
+nb::object caught(nb::python_error& e) {
+  if (!e.matches(PyExc_Exception)) throw nb::python_error(std::move(e));
+  return nb::borrow(e.value());
+}
+
+nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des,
+               nb::list qdd_des, nb::object y, nb::object tau_prev, bool profile) {
+  using clock = std::chrono::steady_clock;
+  const long n = l.n;
+  const long K = l.K;
+  if ((long) nb::len(q_des) != K || (long) nb::len(qd_des) != K || (long) nb::len(qdd_des) != K)
+    throw nb::value_error(("Loop.drive: q_des, qd_des, qdd_des: expected " + std::to_string(K) +
+                           " rows each").c_str());
+  nb::module_ np = nb::module_::import_("numpy");
+  nb::object empty = np.attr("empty"), asarray = np.attr("asarray"), size = nb::int_(n);
+  nb::object float64 = np.attr("float64"), ndarray_type = np.attr("ndarray");
+  PyTypeObject* ndarray = (PyTypeObject*) ndarray_type.ptr();
+  nb::object step = ctrl.attr("step");
+  static const char* names[4] = {"n_hat", "injection", "correction", "s"};
+  std::vector<double> terms[4];
+  bool logged[4] = {true, true, true, true};
+  for (auto& v : terms) v.reserve(size_t(K - l.k) * n);
+  nb::object failure = nb::none();
+  double seconds = 0.0, cmd[MAXJ], tau[MAXJ], ybuf[MAXJ], values[MAXJ];
+  const long k0 = l.k;
+  while (true) {
+    if (PyErr_CheckSignals() != 0) throw nb::python_error();
+    const long k = l.k;
+    auto c0 = profile ? clock::now() : clock::time_point();
+    PyObject* args[5] = {y.ptr(), PyList_GET_ITEM(q_des.ptr(), k), PyList_GET_ITEM(qd_des.ptr(), k),
+                         PyList_GET_ITEM(qdd_des.ptr(), k), tau_prev.ptr()};
+    PyObject* got = PyObject_Vectorcall(step.ptr(), args, 5, nullptr);
+    if (!got) {
+      nb::python_error e;
+      failure = nb::make_tuple("raised", caught(e));
+      break;
+    }
+    nb::object torque = nb::steal(got);
+    if (read_vector(got, ndarray, n, cmd) != 1) {  // else as np.asarray(torque, float64) has it
+      nb::object converted;
+      try {
+        converted = asarray(torque, "dtype"_a = float64);
+      } catch (nb::python_error& e) {
+        caught(e);
+        failure = nb::make_tuple("type", nb::handle((PyObject*) Py_TYPE(got)).attr("__name__"));
+        break;
+      }
+      if (read_vector(converted.ptr(), ndarray, n, cmd) != 1) {
+        failure = nb::make_tuple("shape", converted.attr("shape"));
+        break;
+      }
+    }
+    if (profile) seconds += std::chrono::duration<double>(clock::now() - c0).count();
+    bool ok;
+    {
+      nb::gil_scoped_release release;
+      ok = l.actuate(cmd, tau);
+    }
+    if (!ok) break;
+    for (int j = 0; j < 4; ++j) {
+      if (!logged[j]) continue;
+      PyObject* v = PyObject_GetAttrString(ctrl.ptr(), names[j]);
+      if (!v) PyErr_Clear();
+      logged[j] = v && read_numbers(v, ndarray, n, values);
+      Py_XDECREF(v);
+      if (logged[j]) terms[j].insert(terms[j].end(), values, values + n);
+    }
+    tau_prev = fresh(empty, size, tau, n);
+    if (!l.sense(ybuf)) break;
+    y = fresh(empty, size, ybuf, n);
+  }
+  nb::dict d, logs;
+  const long periods = l.k - k0;
+  for (int j = 0; j < 4; ++j)
+    if (logged[j] && (long) terms[j].size() == periods * n)
+      logs[names[j]] = out<double>(terms[j].data(), periods, n);
+  d["periods"] = periods;
+  d["terms"] = logs;
+  d["seconds"] = seconds;
+  d["failure"] = failure;
+  return d;
+}
+
 }  // namespace
 
 NB_MODULE(_core, m) {
@@ -323,6 +456,13 @@ NB_MODULE(_core, m) {
              return out<double>(tau, -1, l.n);
            },
            "tau_cmd"_a)
+      .def("drive", &drive, "ctrl"_a, "q_des"_a, "qd_des"_a, "qdd_des"_a, "y"_a, "tau_prev"_a,
+           "profile"_a = false,
+           "The periods of simulation.drive with a Python controller, from y (already sensed) and\n"
+           "tau_prev (its tau0) to the run's end or stop: simulation.periods() in C++.  q_des,\n"
+           "qd_des, qdd_des are lists of the reference's K rows.  {'periods', 'terms' (the TERMS\n"
+           "the controller had after every step, (periods, n) each), 'seconds' (in step, when\n"
+           "profile), 'failure' (None, ('raised', exc), ('type', name) or ('shape', shape))}.")
       .def_ro("n", &tdetsm::Loop::n)
       .def_ro("k", &tdetsm::Loop::k)
       .def_ro("status", &tdetsm::Loop::status)
