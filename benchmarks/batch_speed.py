@@ -44,8 +44,14 @@ def measure(workers: int, folder: Path, batch) -> dict:
             failed += rec["status"] != "finished"
     wall = time.perf_counter() - t0
     runs = len(batch.runs)
-    return {"workers": workers, "runs": runs, "failed": failed, "wall_seconds": wall,
-            "runs_per_second": runs / wall, "sim_seconds_per_second": runs * 21.0 / wall}
+    return {
+        "workers": workers,
+        "runs": runs,
+        "failed": failed,
+        "wall_seconds": wall,
+        "runs_per_second": runs / wall,
+        "sim_seconds_per_second": runs * 21.0 / wall,
+    }
 
 
 def main(argv=None) -> int:
@@ -64,11 +70,15 @@ def main(argv=None) -> int:
     print(f"tdetsm batch: {len(batch.runs)}-run gamma x beta sweep of puma (21 simulated s each)")
     print(f"{'workers':>8} {'wall s':>8} {'runs/s':>8} {'sim s/s':>8}")
     for c in cases:
-        print(f"{c['workers']:>8} {c['wall_seconds']:>8.2f} {c['runs_per_second']:>8.1f} "
-              f"{c['sim_seconds_per_second']:>8.0f}")
+        print(
+            f"{c['workers']:>8} {c['wall_seconds']:>8.2f} {c['runs_per_second']:>8.1f} "
+            f"{c['sim_seconds_per_second']:>8.0f}"
+        )
     if len(cases) > 1:
-        print(f"speed-up on {cases[-1]['workers']} workers: "
-              f"{cases[0]['wall_seconds'] / cases[-1]['wall_seconds']:.2f}x")
+        print(
+            f"speed-up on {cases[-1]['workers']} workers: "
+            f"{cases[0]['wall_seconds'] / cases[-1]['wall_seconds']:.2f}x"
+        )
     return 0
 
 

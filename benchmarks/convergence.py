@@ -35,8 +35,11 @@ def main(argv=None) -> int:
     ap.add_argument("--write", help="write the references to this JSON file")
     ap.add_argument("scenarios", nargs="*", default=SCENARIOS)
     args = ap.parse_args(argv)
-    out = {"command": "python benchmarks/convergence.py --write tests/data/convergence.json",
-           "ensemble": ENSEMBLE, "scenarios": {}}
+    out = {
+        "command": "python benchmarks/convergence.py --write tests/data/convergence.json",
+        "ensemble": ENSEMBLE,
+        "scenarios": {},
+    }
     for name in args.scenarios:
         sc = load_scenario(name)
         fine = {"plant.step": sc.plant_step / 10.0}
@@ -50,14 +53,27 @@ def main(argv=None) -> int:
             mean, ref = a.mean(axis=0), b.mean(axis=0)
             rel = float(np.max(np.abs(mean / ref - 1.0)))
             scatter = (a.std(axis=0, ddof=1) / mean).tolist()
-            rows[c] = {"mean": mean.tolist(), "reference_mean": ref.tolist(), "max_rel_diff": rel,
-                       "scatter": scatter, "wall": t1 - t0, "reference_wall": t2 - t1}
-            print(f"{name:14s} {c:5s} step {sc.plant_step:g} s: {mean.round(5).tolist()}  "
-                  f"step {sc.plant_step / 10:g} s: {ref.round(5).tolist()}  "
-                  f"max rel diff {rel:.2e}  single-run scatter {max(scatter):.2e}", flush=True)
-        out["scenarios"][name] = {"integrator": sc.integrator, "step": sc.plant_step,
-                                  "reference_step": sc.plant_step / 10.0, "unit": sc.unit,
-                                  "controllers": rows}
+            rows[c] = {
+                "mean": mean.tolist(),
+                "reference_mean": ref.tolist(),
+                "max_rel_diff": rel,
+                "scatter": scatter,
+                "wall": t1 - t0,
+                "reference_wall": t2 - t1,
+            }
+            print(
+                f"{name:14s} {c:5s} step {sc.plant_step:g} s: {mean.round(5).tolist()}  "
+                f"step {sc.plant_step / 10:g} s: {ref.round(5).tolist()}  "
+                f"max rel diff {rel:.2e}  single-run scatter {max(scatter):.2e}",
+                flush=True,
+            )
+        out["scenarios"][name] = {
+            "integrator": sc.integrator,
+            "step": sc.plant_step,
+            "reference_step": sc.plant_step / 10.0,
+            "unit": sc.unit,
+            "controllers": rows,
+        }
     if args.write:
         with open(args.write, "w") as fh:
             json.dump(out, fh, indent=1)

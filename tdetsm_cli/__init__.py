@@ -1,8 +1,8 @@
 """tdetsm: time-delay-estimation and terminal-sliding-mode control of robot arms, simulated.
 
-    from tdetsm_cli import load_scenario, simulate
-    result = simulate(load_scenario("sim-two"), controller="tsm")
-    result.rms()        # rad, per joint, true error over the trajectory
+from tdetsm_cli import load_scenario, simulate
+result = simulate(load_scenario("sim-two"), controller="tsm")
+result.rms()        # rad, per joint, true error over the trajectory
 """
 
 import importlib
@@ -12,17 +12,39 @@ from .errors import RobotError, ScenarioError, SimulationDiverged, TdetsmError, 
 # The rest is imported on first use (``tdetsm_cli.simulate``, ``from tdetsm_cli import ...``):
 # the package itself loads neither numpy nor Pinocchio, and the CLI starts fast.
 _LAZY = {
-    "CONTROLLERS": "controllers", "Gains": "controllers", "TDEController": "controllers",
-    "Robot": "robots", "known_robots": "robots", "load_robot": "robots",
-    "Scenario": "scenarios", "list_scenarios": "scenarios", "load_scenario": "scenarios",
-    "SimulationResult": "simulation", "run_controllers": "simulation", "simulate": "simulation",
+    "CONTROLLERS": "controllers",
+    "Gains": "controllers",
+    "TDEController": "controllers",
+    "Robot": "robots",
+    "known_robots": "robots",
+    "load_robot": "robots",
+    "Scenario": "scenarios",
+    "list_scenarios": "scenarios",
+    "load_scenario": "scenarios",
+    "SimulationResult": "simulation",
+    "run_controllers": "simulation",
+    "simulate": "simulation",
     "simulate_batch": "engines",
 }
 
 __all__ = [
-    "CONTROLLERS", "Gains", "TDEController", "RobotError", "ScenarioError", "SimulationDiverged",
-    "TdetsmError", "UserInputError", "Robot", "known_robots", "load_robot", "Scenario",
-    "list_scenarios", "load_scenario", "SimulationResult", "run_controllers", "simulate",
+    "CONTROLLERS",
+    "Gains",
+    "Robot",
+    "RobotError",
+    "Scenario",
+    "ScenarioError",
+    "SimulationDiverged",
+    "SimulationResult",
+    "TDEController",
+    "TdetsmError",
+    "UserInputError",
+    "known_robots",
+    "list_scenarios",
+    "load_robot",
+    "load_scenario",
+    "run_controllers",
+    "simulate",
     "simulate_batch",
 ]
 __version__ = "0.1.0"

@@ -44,15 +44,31 @@ import numpy as np
 
 from .controllers import CONTROLLERS
 from .errors import ScenarioError, UserInputError
-from .scenarios import load_scenario, resolve_scenario
+from .scenarios import Scenario, load_scenario, resolve_scenario
 
 ALIASES = {
-    "gamma": "control.gamma", "beta": "control.beta", "m_bar": "control.m_bar",
-    "k_p": "control.k_p", "k_d": "control.k_d", "lpf_cutoff": "control.lpf_cutoff",
-    "period": "control.period", "payload": "robot.payload", "duration": "run.duration",
-    "plant_step": "plant.step", "hold": "startup.hold",
+    "gamma": "control.gamma",
+    "beta": "control.beta",
+    "m_bar": "control.m_bar",
+    "k_p": "control.k_p",
+    "k_d": "control.k_d",
+    "lpf_cutoff": "control.lpf_cutoff",
+    "period": "control.period",
+    "payload": "robot.payload",
+    "duration": "run.duration",
+    "plant_step": "plant.step",
+    "hold": "startup.hold",
 }
-BATCH_KEYS = {"scenario", "scenarios", "controllers", "seeds", "save_series", "set", "grid", "random"}
+BATCH_KEYS = {
+    "scenario",
+    "scenarios",
+    "controllers",
+    "seeds",
+    "save_series",
+    "set",
+    "grid",
+    "random",
+}
 DISTRIBUTIONS = ("uniform", "normal", "scale", "choice")
 
 
@@ -90,8 +106,12 @@ def _fail(file, key: str, msg: str) -> UserInputError:
 def _dotted(file, where: str, key: str) -> str:
     dotted = ALIASES.get(key, key)
     if "." not in dotted:
-        raise _fail(file, f"{where}.{key}", "not a scenario key: use a dotted key like "
-                    f"control.gamma, or one of {', '.join(sorted(ALIASES))}")
+        raise _fail(
+            file,
+            f"{where}.{key}",
+            "not a scenario key: use a dotted key like "
+            f"control.gamma, or one of {', '.join(sorted(ALIASES))}",
+        )
     return dotted
 
 
@@ -100,7 +120,9 @@ def _is_value(v: Any) -> bool:
         return False
     if isinstance(v, (int, float, str)):
         return True
-    return isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+    return isinstance(v, list) and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) for x in v
+    )
 
 
 def _draw(file, key: str, spec: Any, seed: int, base: Any):
@@ -123,15 +145,22 @@ def _draw(file, key: str, spec: Any, seed: int, base: Any):
 def _check_random(file, key: str, spec: Any) -> None:
     where = f"batch.random.{key}"
     if not (isinstance(spec, dict) and len(spec) == 1 and next(iter(spec)) in DISTRIBUTIONS):
-        raise _fail(file, where, "must be one of { uniform = [lo, hi] }, { normal = [mean, sd] }, "
-                    "{ scale = [lo, hi] }, { choice = [a, b, ...] }")
+        raise _fail(
+            file,
+            where,
+            "must be one of { uniform = [lo, hi] }, { normal = [mean, sd] }, "
+            "{ scale = [lo, hi] }, { choice = [a, b, ...] }",
+        )
     kind, args = next(iter(spec.items()))
     if kind == "choice":
         if not (isinstance(args, list) and args and all(_is_value(a) for a in args)):
             raise _fail(file, where, "choice needs a non-empty list of values")
         return
-    ok = (isinstance(args, list) and len(args) == 2
-          and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args))
+    ok = (
+        isinstance(args, list)
+        and len(args) == 2
+        and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args)
+    )
     if not ok:
         raise _fail(file, where, f"{kind} needs two numbers, got {args!r}")
     if kind in ("uniform", "scale") and not args[0] <= args[1]:
@@ -162,16 +191,24 @@ def load_batch(path: str | Path) -> Batch:
         raise UserInputError(f"{file}: cannot be read ({exc.strerror})") from None
     extra = set(doc) - {"batch"}
     if extra or not isinstance(doc.get("batch"), dict):
-        raise UserInputError(f"{file}: needs one [batch] table and nothing else"
-                             + (f" (found {', '.join(sorted(extra))})" if extra else ""))
+        raise UserInputError(
+            f"{file}: needs one [batch] table and nothing else"
+            + (f" (found {', '.join(sorted(extra))})" if extra else "")
+        )
     b = doc["batch"]
     unknown = set(b) - BATCH_KEYS
     if unknown:
-        raise _fail(file, f"batch.{sorted(unknown)[0]}", f"unknown key; allowed: {', '.join(sorted(BATCH_KEYS))}")
+        raise _fail(
+            file,
+            f"batch.{sorted(unknown)[0]}",
+            f"unknown key; allowed: {', '.join(sorted(BATCH_KEYS))}",
+        )
 
     # scenarios
     if ("scenario" in b) == ("scenarios" in b):
-        raise _fail(file, "batch.scenario", "give exactly one of scenario = \"NAME\" or scenarios = [...]")
+        raise _fail(
+            file, "batch.scenario", 'give exactly one of scenario = "NAME" or scenarios = [...]'
+        )
     names = [b["scenario"]] if "scenario" in b else b["scenarios"]
     if not (isinstance(names, list) and names and all(isinstance(s, str) for s in names)):
         raise _fail(file, "batch.scenarios", "must be a non-empty list of scenario names or paths")
@@ -186,11 +223,18 @@ def load_batch(path: str | Path) -> Batch:
     # controllers and seeds
     controllers = b.get("controllers")
     if controllers is not None:
-        if not (isinstance(controllers, list) and controllers and all(isinstance(c, str) for c in controllers)):
-            raise _fail(file, "batch.controllers", f"must be a non-empty list of {', '.join(CONTROLLERS)}")
+        if not (
+            isinstance(controllers, list)
+            and controllers
+            and all(isinstance(c, str) for c in controllers)
+        ):
+            raise _fail(
+                file, "batch.controllers", f"must be a non-empty list of {', '.join(CONTROLLERS)}"
+            )
         for c in controllers:
             if c not in CONTROLLERS:  # a plug-in: it must load (plugins.py)
                 from .plugins import resolve
+
                 try:
                     resolve(c)
                 except UserInputError as exc:
@@ -200,7 +244,11 @@ def load_batch(path: str | Path) -> Batch:
         if seeds < 1:
             raise _fail(file, "batch.seeds", f"a count must be >= 1, got {seeds}")
         seeds = list(range(1, seeds + 1))
-    if not (isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)):
+    if not (
+        isinstance(seeds, list)
+        and seeds
+        and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+    ):
         raise _fail(file, "batch.seeds", "must be a non-empty list of integers >= 0, or a count")
     if len(set(seeds)) != len(seeds):
         raise _fail(file, "batch.seeds", "lists a seed twice")
@@ -218,20 +266,31 @@ def load_batch(path: str | Path) -> Batch:
         for key in table:
             dotted = _dotted(file, f"batch.{name}", key)
             if dotted in seen:
-                raise _fail(file, f"batch.{name}.{key}", f"the same scenario key as batch.{seen[dotted]}")
+                raise _fail(
+                    file, f"batch.{name}.{key}", f"the same scenario key as batch.{seen[dotted]}"
+                )
             seen[dotted] = f"{name}.{key}"
             if dotted == "run.seed":
                 raise _fail(file, f"batch.{name}.{key}", "seeds are batch.seeds")
     for key, value in fixed.items():
         if not _is_value(value):
-            raise _fail(file, f"batch.set.{key}", f"must be a number, a string or a list of numbers, got {value!r}")
+            raise _fail(
+                file,
+                f"batch.set.{key}",
+                f"must be a number, a string or a list of numbers, got {value!r}",
+            )
     for key, values in grid.items():
         if not (isinstance(values, list) and values):
-            raise _fail(file, f"batch.grid.{key}", f"must be a non-empty list of values, got {values!r}")
+            raise _fail(
+                file, f"batch.grid.{key}", f"must be a non-empty list of values, got {values!r}"
+            )
         for v in values:
             if not _is_value(v):
-                raise _fail(file, f"batch.grid.{key}", f"a value must be a number, a string or a "
-                            f"list of numbers, got {v!r}")
+                raise _fail(
+                    file,
+                    f"batch.grid.{key}",
+                    f"a value must be a number, a string or a list of numbers, got {v!r}",
+                )
     for key, spec in random.items():
         _check_random(file, key, spec)
 
@@ -239,28 +298,33 @@ def load_batch(path: str | Path) -> Batch:
     runs: list[Run] = []
     points = list(itertools.product(*grid.values())) if grid else [()]
     for s in names:
-        base = _loaded(file, paths[s], {ALIASES.get(k, k): v for k, v in fixed.items()}, "batch.set")
+        base = _loaded(
+            file, paths[s], {ALIASES.get(k, k): v for k, v in fixed.items()}, "batch.set"
+        )
         for controller in controllers or list(base.controllers):
             for point in points:
                 for seed in seeds:
-                    params = dict(fixed)
-                    params.update(zip(grid.keys(), point))
-                    over = {ALIASES.get(k, k): v for k, v in params.items()}
+                    values = dict(fixed)
+                    values.update(zip(grid.keys(), point, strict=True))
+                    over = {ALIASES.get(k, k): v for k, v in values.items()}
                     for key, spec in random.items():
                         dotted = ALIASES.get(key, key)
                         base_value = lookup(base.raw, dotted)
                         if next(iter(spec)) == "scale" and base_value is None:
-                            raise _fail(file, f"batch.random.{key}", f"scale needs a value of {dotted} "
-                                        f"in {s}, which has none")
-                        params[key] = over[dotted] = _draw(file, key, spec, seed, base_value)
+                            raise _fail(
+                                file,
+                                f"batch.random.{key}",
+                                f"scale needs a value of {dotted} in {s}, which has none",
+                            )
+                        values[key] = over[dotted] = _draw(file, key, spec, seed, base_value)
                     over["run.seed"] = seed
                     ident = json.dumps([s, controller, seed, sorted(over.items())], sort_keys=True)
                     run_id = hashlib.sha1(ident.encode()).hexdigest()[:12]
-                    runs.append(Run(run_id, s, paths[s], controller, seed, params, over))
+                    runs.append(Run(run_id, s, paths[s], controller, seed, values, over))
     # every run's scenario must load (a grid value out of range names its run)
-    checked: dict[str, object] = {}
+    checked: dict[str, Scenario] = {}
     outputs: dict[tuple, None] = {}
-    scenarios = {}
+    scenarios: dict[str, Scenario] = {}
     for r in runs:
         key = json.dumps([r.path, sorted(r.overrides.items())], sort_keys=True)
         if key not in checked:
@@ -268,11 +332,20 @@ def load_batch(path: str | Path) -> Batch:
         sc = scenarios[r.run_id] = checked[key]
         outputs[(sc.output.space, sc.output.columns, sc.robot.joint_names)] = None
         if r.controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
-            raise _fail(file, "batch.controllers", f"tsm-lpf needs control.lpf_cutoff in {r.scenario}")
+            raise _fail(
+                file, "batch.controllers", f"tsm-lpf needs control.lpf_cutoff in {r.scenario}"
+            )
     digest = hashlib.sha1("".join(r.run_id for r in runs).encode()).hexdigest()[:16]
     params = list(fixed) + list(grid) + list(random)
-    return Batch(file=file, runs=runs, params=params, save_series=save_series, digest=digest,
-                 outputs=tuple(outputs), scenarios=scenarios)
+    return Batch(
+        file=file,
+        runs=runs,
+        params=params,
+        save_series=save_series,
+        digest=digest,
+        outputs=tuple(outputs),
+        scenarios=scenarios,
+    )
 
 
 def _loaded(file, path: str, overrides: dict, where: str):
@@ -298,4 +371,3 @@ def show_value(v: Any) -> str:
     if isinstance(v, list):
         return "[" + ", ".join(show_value(x) for x in v) + "]"
     return str(v)
-

@@ -15,8 +15,8 @@ import statistics
 import time
 
 from . import compiled, engines
-from .engines import simulate_batch
 from .controllers import gains_for
+from .engines import simulate_batch
 from .errors import SimulationDiverged
 from .scenarios import load_scenario
 from .simulation import simulate
@@ -28,11 +28,16 @@ def engine() -> dict:
     """The compiled core of this installation and what importing it cost in this process, s
     (it is built at install: nothing compiles at run time)."""
     import sys
+
     t0 = time.perf_counter()
     loaded = "tdetsm_cli._core" in sys.modules
     from . import compiled
-    return {"engine": "compiled", "extension": compiled._core.__file__,
-            "load_seconds": 0.0 if loaded else time.perf_counter() - t0}
+
+    return {
+        "engine": "compiled",
+        "extension": compiled._core.__file__,
+        "load_seconds": 0.0 if loaded else time.perf_counter() - t0,
+    }
 
 
 def _values(duration: float | None) -> tuple[dict, dict]:
@@ -60,31 +65,38 @@ def single_case(name: str, controller: str, duration: float | None = None) -> di
     periods = len(res.t)
     if fast:  # the compiled controller alone, over this run's measurements
         g = gains_for(controller, sc.gains)
-        per_step = compiled.controller_steps(g, res.y, res.q_des, res.qd_des, res.qdd_des, res.tau)[2]
+        per_step = compiled.controller_steps(g, res.y, res.q_des, res.qd_des, res.qdd_des, res.tau)[
+            2
+        ]
     else:
         per_step = prof.timings["controller"] / periods
     simulated = sc.hold + sc.duration
     return {
-        "name": sc.name, "controller": controller, "engine": res.engine,
-        "integrator": sc.integrator, "plant_step": sc.plant_step,
+        "name": sc.name,
+        "controller": controller,
+        "engine": res.engine,
+        "integrator": sc.integrator,
+        "plant_step": sc.plant_step,
         "plant_steps": int(round(simulated / sc.plant_step)),
-        "sim_seconds": simulated, "wall_seconds": wall, "realtime_factor": simulated / wall,
+        "sim_seconds": simulated,
+        "wall_seconds": wall,
+        "realtime_factor": simulated / wall,
         "controller_us_per_step": 1e6 * per_step,
         "shares": {k: v / total for k, v in prof.timings.items()},
     }
 
 
-def plugin_case(name: str, controller: str, duration: float | None = None,
-                rounds: int = 5) -> dict:
+def plugin_case(name: str, controller: str, duration: float | None = None, rounds: int = 5) -> dict:
     """The Python controller as a plug-in over the compiled plant against the Python engine
     and the all-compiled run, in this process: wall time per control period of each and the
     ratios, each the median over ``rounds`` rounds that run the three one after the other (so
     that a slow spell of a shared machine falls on all three of a round, not on one case); and
     how far the plug-in run's positions are from the Python engine's."""
     import numpy as np
+
     values, origin = _values(duration)
     sc = load_scenario(name, values, origin)
-    walls = {"python": [], "compiled-plant": [], "compiled": []}
+    walls: dict[str, list[float]] = {"python": [], "compiled-plant": [], "compiled": []}
     results = {}
     for _ in range(rounds):
         for engine_name, wall in walls.items():
@@ -94,7 +106,10 @@ def plugin_case(name: str, controller: str, duration: float | None = None,
     python, plugin, whole = (np.array(w) for w in walls.values())
     periods = len(results["python"].t)
     return {
-        "name": sc.name, "controller": controller, "case": "plug-in", "periods": periods,
+        "name": sc.name,
+        "controller": controller,
+        "case": "plug-in",
+        "periods": periods,
         "rounds": rounds,
         "python_us_per_period": 1e6 * float(np.median(python)) / periods,
         "plugin_us_per_period": 1e6 * float(np.median(plugin)) / periods,
@@ -102,19 +117,24 @@ def plugin_case(name: str, controller: str, duration: float | None = None,
         "plugin_speedup_over_python": float(np.median(python / plugin)),
         "plugin_speedup_range": [float(np.min(python / plugin)), float(np.max(python / plugin))],
         "compiled_speedup_over_plugin": float(np.median(plugin / whole)),
-        "max_q_difference_rad": float(np.max(np.abs(results["compiled-plant"].q
-                                                     - results["python"].q))),
+        "max_q_difference_rad": float(
+            np.max(np.abs(results["compiled-plant"].q - results["python"].q))
+        ),
     }
 
 
 def study_overrides(sc, i: int) -> dict:
     """Run i of the benchmark's gamma x beta x seed study (module docstring)."""
-    return {"run.seed": i + 1, "control.gamma": round(0.1 + 0.1 * (i % 10), 12),
-            "control.beta": (sc.gains.beta * (1 + (i // 10) % 10)).tolist()}
+    return {
+        "run.seed": i + 1,
+        "control.gamma": round(0.1 + 0.1 * (i % 10), 12),
+        "control.beta": (sc.gains.beta * (1 + (i // 10) % 10)).tolist(),
+    }
 
 
-def batch_case(name: str, controller: str, runs: int, workers: int,
-               duration: float | None = None) -> dict:
+def batch_case(
+    name: str, controller: str, runs: int, workers: int, duration: float | None = None
+) -> dict:
     """Aggregate simulated seconds per wall second of a ``runs``-run study on ``workers``."""
     values, origin = _values(duration)
     base = load_scenario(name, values, origin)
@@ -122,23 +142,36 @@ def batch_case(name: str, controller: str, runs: int, workers: int,
     finished = 0
     t0 = time.perf_counter()
     for first in range(0, runs, CHUNK):
-        cases = [(load_scenario(path, dict(values, **study_overrides(base, i))), controller, None)
-                 for i in range(first, min(runs, first + CHUNK))]
+        cases = [
+            (load_scenario(path, dict(values, **study_overrides(base, i))), controller, None)
+            for i in range(first, min(runs, first + CHUNK))
+        ]
         outcomes = simulate_batch(cases, threads=workers)
         finished += sum(1 for o in outcomes if not isinstance(o, SimulationDiverged))
         del outcomes, cases
     wall = time.perf_counter() - t0
     simulated = base.hold + base.duration
     return {
-        "name": base.name, "controller": controller, "integrator": base.integrator,
-        "plant_step": base.plant_step, "runs": runs, "workers": workers, "finished": finished,
-        "sim_seconds": simulated * runs, "wall_seconds": wall,
-        "realtime_factor": simulated * runs / wall, "runs_per_second": runs / wall,
+        "name": base.name,
+        "controller": controller,
+        "integrator": base.integrator,
+        "plant_step": base.plant_step,
+        "runs": runs,
+        "workers": workers,
+        "finished": finished,
+        "sim_seconds": simulated * runs,
+        "wall_seconds": wall,
+        "realtime_factor": simulated * runs / wall,
+        "runs_per_second": runs / wall,
     }
 
 
-def scaling_cases(name: str, controller: str, sizes=(1, 10, 100, 1000),
-                  workers=(1, 2), duration: float | None = None) -> list[dict]:
+def scaling_cases(
+    name: str,
+    controller: str,
+    sizes=(1, 10, 100, 1000),
+    workers=(1, 2),
+    duration: float | None = None,
+) -> list[dict]:
     """The batch cases of every size on every worker count."""
     return [batch_case(name, controller, n, w, duration) for n in sizes for w in workers]
-

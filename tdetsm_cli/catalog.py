@@ -54,8 +54,11 @@ def merge(base: dict, child: dict) -> dict:
     """Child over base, table by table; a table whose ``kind`` changes is replaced whole."""
     out = dict(base)
     for key, value in child.items():
-        if (isinstance(value, dict) and isinstance(out.get(key), dict)
-                and value.get("kind", out[key].get("kind")) == out[key].get("kind")):
+        if (
+            isinstance(value, dict)
+            and isinstance(out.get(key), dict)
+            and value.get("kind", out[key].get("kind")) == out[key].get("kind")
+        ):
             out[key] = merge(out[key], value)
         else:
             out[key] = value
@@ -71,7 +74,9 @@ def read_merged(path: Path, seen: set) -> dict:
     if not isinstance(parent, str):
         raise ScenarioError(f"{path}: extends: must be a scenario name or path, got {parent!r}")
     try:
-        parent_path = resolve_scenario(parent if not parent.endswith(".toml") else path.parent / parent)
+        parent_path = resolve_scenario(
+            parent if not parent.endswith(".toml") else path.parent / parent
+        )
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: extends: {exc}") from None
     key = parent_path.resolve()
@@ -104,6 +109,7 @@ ERD_ARMS = {
 def erd_root() -> Path | None:
     """The installed example-robot-data's ``robots/`` folder, or None."""
     from importlib import metadata
+
     try:
         dist = metadata.distribution("example-robot-data")
     except metadata.PackageNotFoundError:
@@ -112,7 +118,7 @@ def erd_root() -> Path | None:
         parts = Path(str(f)).parts
         if "example-robot-data" in parts and "robots" in parts:
             i = parts.index("robots")
-            root = Path(dist.locate_file(Path(*parts[:i + 1])))
+            root = Path(str(dist.locate_file(Path(*parts[: i + 1]))))
             if root.is_dir():
                 return root
     return None

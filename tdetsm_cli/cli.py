@@ -11,6 +11,7 @@ completion load none of them and start in a tenth of a second.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -83,12 +84,14 @@ class ControllerSpec(click.ParamType):
 
 def _controllers() -> dict[str, str]:
     from .plugins import available  # the controllers module imports numpy
+
     return available()
 
 
 def check_controller(spec: str, option: str) -> str:
     """``spec`` if it names a controller, else a UserInputError naming the option."""
     from .plugins import is_builtin, resolve
+
     if not is_builtin(spec):
         try:
             resolve(spec)
@@ -106,11 +109,12 @@ def _complete(names: list[str], suffixes: tuple[str, ...], incomplete: str) -> l
     if os.sep in incomplete or incomplete.startswith((".", "~")):
         return [CompletionItem(incomplete, type="file")]
     found = [n for n in names if n.startswith(incomplete)]
-    try:
-        found += sorted(p.name for p in Path().iterdir()
-                        if p.name.startswith(incomplete) and p.suffix in suffixes and p.is_file())
-    except OSError:
-        pass
+    with contextlib.suppress(OSError):
+        found += sorted(
+            p.name
+            for p in Path().iterdir()
+            if p.name.startswith(incomplete) and p.suffix in suffixes and p.is_file()
+        )
     return [CompletionItem(n) for n in found] or [CompletionItem(incomplete, type="file")]
 
 
@@ -135,22 +139,35 @@ class _Version:
 
     def __str__(self) -> str:
         from importlib import metadata
+
         try:
             return metadata.version("tdetsm")
         except metadata.PackageNotFoundError:
             from . import __version__
+
             return __version__
 
 
-WORKERS = click.option("--workers", type=click.IntRange(min=1), default=None,
-                       help="Workers for the runs: threads of the compiled core, else processes (default: the machine's cores).")
+WORKERS = click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Workers for the runs: threads of the compiled core, else processes "
+    "(default: the machine's cores).",
+)
 
 
 def _overrides(**options) -> tuple[dict, dict]:
-    keys = {"gamma": ("control.gamma", "--gamma"), "beta": ("control.beta", "--beta"),
-            "m_bar": ("control.m_bar", "--m-bar"), "duration": ("run.duration", "--duration"),
-            "seed": ("run.seed", "--seed"), "plant_step": ("plant.step", "--plant-step"),
-            "payload": ("robot.payload", "--payload"), "robot": ("robot.urdf", "--robot")}
+    keys = {
+        "gamma": ("control.gamma", "--gamma"),
+        "beta": ("control.beta", "--beta"),
+        "m_bar": ("control.m_bar", "--m-bar"),
+        "duration": ("run.duration", "--duration"),
+        "seed": ("run.seed", "--seed"),
+        "plant_step": ("plant.step", "--plant-step"),
+        "payload": ("robot.payload", "--payload"),
+        "robot": ("robot.urdf", "--robot"),
+    }
     values, origin = {}, {}
     for opt, value in options.items():
         if value is not None:
@@ -162,26 +179,49 @@ def _overrides(**options) -> tuple[dict, dict]:
 
 def scenario_options(f):
     """Options shared by run and compare: overrides of the scenario file."""
-    for decorator in reversed([
-        click.option("--gamma", type=NUMBERS, help="TSM power gamma in [0, 1] (per joint: 0.4,0.6)."),
-        click.option("--beta", type=NUMBERS, help="TSM gain beta >= 0 (per joint: 10,15,20)."),
-        click.option("--m-bar", "m_bar", type=NUMBERS, help="Diagonal of M_bar, kg m^2, > 0."),
-        click.option("--duration", type=float, help="Trajectory time to simulate, s."),
-        click.option("--seed", type=click.IntRange(min=0), help="Sensor-noise seed (default: the scenario's)."),
-        click.option("--plant-step", "plant_step", type=STEP, help="Plant integration step, s, dividing L; "
-                      "or auto (RK4: resolves the fastest viscous mode; the default)."),
-        click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only; "
-                      "0 to the robot's robot.payload_max). compare adds it as one more row."),
-        click.option("--robot", shell_complete=complete_robot, help="Robot: a name from `tdetsm robots` "
-                      "or a .urdf path (sets robot.urdf; e.g. tdetsm run track --robot panda)."),
-        click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else."),
-    ]):
+    for decorator in reversed(
+        [
+            click.option(
+                "--gamma", type=NUMBERS, help="TSM power gamma in [0, 1] (per joint: 0.4,0.6)."
+            ),
+            click.option("--beta", type=NUMBERS, help="TSM gain beta >= 0 (per joint: 10,15,20)."),
+            click.option("--m-bar", "m_bar", type=NUMBERS, help="Diagonal of M_bar, kg m^2, > 0."),
+            click.option("--duration", type=float, help="Trajectory time to simulate, s."),
+            click.option(
+                "--seed",
+                type=click.IntRange(min=0),
+                help="Sensor-noise seed (default: the scenario's).",
+            ),
+            click.option(
+                "--plant-step",
+                "plant_step",
+                type=STEP,
+                help="Plant integration step, s, dividing L; "
+                "or auto (RK4: resolves the fastest viscous mode; the default).",
+            ),
+            click.option(
+                "--payload",
+                type=float,
+                help="Point mass at the end effector, kg (plant only; "
+                "0 to the robot's robot.payload_max). compare adds it as one more row.",
+            ),
+            click.option(
+                "--robot",
+                shell_complete=complete_robot,
+                help="Robot: a name from `tdetsm robots` "
+                "or a .urdf path (sets robot.urdf; e.g. tdetsm run track --robot panda).",
+            ),
+            click.option(
+                "--json", "as_json", is_flag=True, help="Print one JSON object and nothing else."
+            ),
+        ]
+    ):
         f = decorator(f)
     return f
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(_Version(), prog_name="tdetsm", message="%(prog)s %(version)s")
+@click.version_option(_Version(), prog_name="tdetsm", message="%(prog)s %(version)s")  # type: ignore[arg-type]  # str() when printed
 def cli():
     """Model-free tracking control of robot arms: TDE + terminal sliding mode (Jin et al. 2011).
 
@@ -211,6 +251,7 @@ def robots(as_json):
     """
     from . import report
     from .robots import describe, load_robot
+
     # tdetsm's own robots, tested: Pinocchio parses them, yourdfpy is not needed (nor imported)
     rows = [describe(load_robot(name, validate=False)) for name in known_robots()]
     if as_json:
@@ -221,11 +262,21 @@ def robots(as_json):
 
 @cli.command()
 @click.argument("scenario", shell_complete=complete_scenario)
-@click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True,
-              help="A built-in controller (tdetsm list), an installed plug-in, or a plug-in "
-                   "of your own: path/to/file.py:Class or package.module:Class.")
-@click.option("--out", type=click.Path(file_okay=False), help="Save the run in this folder: "
-              "run.npz (time series), summary.csv, run.json (to rerun it exactly).")
+@click.option(
+    "--controller",
+    "-c",
+    type=CONTROLLER,
+    default="tsm",
+    show_default=True,
+    help="A built-in controller (tdetsm list), an installed plug-in, or a plug-in "
+    "of your own: path/to/file.py:Class or package.module:Class.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    help="Save the run in this folder: "
+    "run.npz (time series), summary.csv, run.json (to rerun it exactly).",
+)
 @scenario_options
 def run(scenario, controller, out, as_json, **opts):
     """Run one scenario with one controller and print its tracking errors.
@@ -238,15 +289,27 @@ def run(scenario, controller, out, as_json, **opts):
     from .batchfile import Run
     from .scenarios import load_scenario
     from .simulation import simulate
+
     values, origin = _overrides(**opts)
     sc = load_scenario(scenario, values, origin)
     res = simulate(sc, controller)
     rep = metrics.report(sc, {controller: res})
     if out:
         path = str(sc.path.resolve())
-        saved.save_run(out, sc, res, Run(run_id="single", scenario=scenario, path=path,
-                                         controller=controller, seed=sc.seed, params={},
-                                         overrides=dict(values, **{"run.seed": sc.seed})))
+        saved.save_run(
+            out,
+            sc,
+            res,
+            Run(
+                run_id="single",
+                scenario=scenario,
+                path=path,
+                controller=controller,
+                seed=sc.seed,
+                params={},
+                overrides=dict(values, **{"run.seed": sc.seed}),
+            ),
+        )
         rep["saved"] = out
     if as_json:
         click.echo(json.dumps(rep))
@@ -259,13 +322,24 @@ def run(scenario, controller, out, as_json, **opts):
 
 @cli.command("batch")
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option("--out", type=click.Path(file_okay=False),
-              help="Results folder (default: FILE's name with -results, beside it).")
-@click.option("--dry-run", is_flag=True, help="Print the expanded run list and its size; run nothing.")
-@click.option("--fresh", is_flag=True, help="Start over: the old results.csv is kept as results.csv.bak.")
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    help="Results folder (default: FILE's name with -results, beside it).",
+)
+@click.option(
+    "--dry-run", is_flag=True, help="Print the expanded run list and its size; run nothing."
+)
+@click.option(
+    "--fresh", is_flag=True, help="Start over: the old results.csv is kept as results.csv.bak."
+)
 @click.option("--resume", is_flag=True, help="Skip the runs already in results.csv (the default).")
-@click.option("--executor", default="local", show_default=True,
-              help="local, dask-local (a LocalCluster of --workers processes) or dask://HOST:PORT.")
+@click.option(
+    "--executor",
+    default="local",
+    show_default=True,
+    help="local, dask-local (a LocalCluster of --workers processes) or dask://HOST:PORT.",
+)
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
@@ -279,13 +353,22 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
     from . import executors, report, saved, summary
     from .batchfile import load_batch
     from .store import Results
+
     if fresh and resume:
         raise UserInputError("--fresh and --resume: give one of them")
     executor = executors.parse_executor(executor)
     b = load_batch(file)
     if dry_run:
-        rows = [{"run_id": r.run_id, "scenario": r.scenario, "controller": r.controller,
-                 "seed": r.seed, "params": r.params} for r in b.runs]
+        rows = [
+            {
+                "run_id": r.run_id,
+                "scenario": r.scenario,
+                "controller": r.controller,
+                "seed": r.seed,
+                "params": r.params,
+            }
+            for r in b.runs
+        ]
         if as_json:
             click.echo(json.dumps({"file": file, "count": len(rows), "runs": rows}))
             return
@@ -306,7 +389,9 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
                 failed += rec["status"] != "finished"
                 if result is not None:  # save_series: the run's folder under runs/
                     run = by_id[rec["run_id"]]
-                    saved.save_run(folder / "runs" / run.run_id, b.scenarios[run.run_id], result, run)
+                    saved.save_run(
+                        folder / "runs" / run.run_id, b.scenarios[run.run_id], result, run
+                    )
             advance(len(chunk))
     rep = summary.summarize(folder)
     rep.update(ran=len(pending), skipped=len(b.runs) - len(pending), failed_now=failed)
@@ -314,14 +399,20 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
         click.echo(json.dumps(rep))
         return
     report.print_summary(rep, _console())
-    click.echo(f"{len(pending)} runs done now, {len(b.runs) - len(pending)} already in "
-               f"{folder / 'results.csv'}; {failed} failed")
+    click.echo(
+        f"{len(pending)} runs done now, {len(b.runs) - len(pending)} already in "
+        f"{folder / 'results.csv'}; {failed} failed"
+    )
 
 
 @cli.command()
 @click.argument("folder", type=click.Path())
-@click.option("--by", multiple=True, help="Group by this parameter (repeat; default: every "
-              "batch parameter, so that the spread is over the seeds).")
+@click.option(
+    "--by",
+    multiple=True,
+    help="Group by this parameter (repeat; default: every "
+    "batch parameter, so that the spread is over the seeds).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print the table as CSV.")
 def summarize(folder, by, as_json, as_csv):
@@ -330,6 +421,7 @@ def summarize(folder, by, as_json, as_csv):
     Example: tdetsm summarize study --by gamma
     """
     from . import report, summary
+
     rep = summary.summarize(folder, list(by) if by else None)
     if as_json:
         click.echo(json.dumps(rep))
@@ -352,22 +444,35 @@ def rerun(folder, as_json):
     Example: tdetsm rerun runs/jin20
     """
     from . import saved
+
     rep = saved.rerun(folder)
     if as_json:
         click.echo(json.dumps(rep))
     else:
         worst = max(rep["max_difference"].items(), key=lambda kv: kv[1])
-        click.echo(f"{folder}: " + ("identical, bit for bit" if rep["identical"]
-                   else f"differs: largest difference {worst[1]:.3g} in {worst[0]}"))
+        click.echo(
+            f"{folder}: "
+            + (
+                "identical, bit for bit"
+                if rep["identical"]
+                else f"differs: largest difference {worst[1]:.3g} in {worst[0]}"
+            )
+        )
     if not rep["identical"]:
         sys.exit(1)
 
 
 @cli.command()
 @click.argument("scenario", shell_complete=complete_scenario)
-@click.option("--controllers", help="Comma-separated rows (default: the scenario's control.controllers).")
-@click.option("--plot", "plot_file", type=click.Path(dir_okay=False),
-              help="Also write the comparison figure (errors against time) to this .png or .pdf.")
+@click.option(
+    "--controllers", help="Comma-separated rows (default: the scenario's control.controllers)."
+)
+@click.option(
+    "--plot",
+    "plot_file",
+    type=click.Path(dir_okay=False),
+    help="Also write the comparison figure (errors against time) to this .png or .pdf.",
+)
 @WORKERS
 @scenario_options
 def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts):
@@ -379,6 +484,7 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     Example: tdetsm compare puma --payload 2.15
     """
     from . import metrics, report, studies
+
     values, origin = _overrides(**opts)
     names = None
     if controllers:
@@ -386,11 +492,13 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     if plot_file and not plot_file.lower().endswith((".png", ".pdf")):
         raise UserInputError(f"--plot {plot_file}: the file must end in .png or .pdf")
     with _busy(as_json, f"simulating {scenario} ..."):
-        sc, outcomes = studies.compare_outcomes(scenario, values, origin, controllers=names,
-                                                payload=payload, workers=workers)
+        sc, outcomes = studies.compare_outcomes(
+            scenario, values, origin, controllers=names, payload=payload, workers=workers
+        )
     rep = metrics.report(sc, outcomes)
     if plot_file:
         from . import plots
+
         rep["plot"] = str(plots.save(plots.comparison(sc, outcomes), plot_file))
     _emit(rep, as_json, report.print_comparison)
     if plot_file and not as_json:
@@ -403,12 +511,31 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
 
 @cli.command("tune")
 @click.argument("target", shell_complete=complete_target)
-@click.option("--robot", shell_complete=complete_robot,
-              help="With a scenario TARGET: its robot (a name from `tdetsm robots` or a .urdf).")
-@click.option("--wn", type=float, default=10.0, show_default=True, help="Natural frequency of the target error dynamics, rad/s.")
-@click.option("--zeta", type=float, default=1.0, show_default=True, help="Damping ratio of the target error dynamics.")
-@click.option("--write", "write_file", type=click.Path(dir_okay=False),
-              help="Save a scenario with the tuned gains (it extends the tuned one).")
+@click.option(
+    "--robot",
+    shell_complete=complete_robot,
+    help="With a scenario TARGET: its robot (a name from `tdetsm robots` or a .urdf).",
+)
+@click.option(
+    "--wn",
+    type=float,
+    default=10.0,
+    show_default=True,
+    help="Natural frequency of the target error dynamics, rad/s.",
+)
+@click.option(
+    "--zeta",
+    type=float,
+    default=1.0,
+    show_default=True,
+    help="Damping ratio of the target error dynamics.",
+)
+@click.option(
+    "--write",
+    "write_file",
+    type=click.Path(dir_okay=False),
+    help="Save a scenario with the tuned gains (it extends the tuned one).",
+)
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
@@ -422,22 +549,28 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
     """
     from . import report, studies
     from . import tune as tuning
+
     values, origin = {}, {}
     scenario = target
     if target in known_robots() or target in ERD_ARMS or target.endswith(".urdf"):
         scenario, robot = "track", target
     elif not target.endswith(".toml") and target not in scenario_names():
-        raise UserInputError(f"tune {target}: neither a scenario ({', '.join(scenario_names())}) "
-                             f"nor a robot ({', '.join(known_robots())}), nor a .toml or .urdf path")
+        raise UserInputError(
+            f"tune {target}: neither a scenario ({', '.join(scenario_names())}) "
+            f"nor a robot ({', '.join(known_robots())}), nor a .toml or .urdf path"
+        )
     if robot:
         values["robot.urdf"], origin["robot.urdf"] = robot, "--robot"
     if write_file and Path(write_file).suffix != ".toml":
         raise UserInputError(f"--write {write_file}: a scenario file ends in .toml")
     if write_file and not Path(write_file).absolute().parent.is_dir():  # before minutes of tuning
-        raise UserInputError(f"--write {write_file}: no folder {Path(write_file).absolute().parent}")
+        raise UserInputError(
+            f"--write {write_file}: no folder {Path(write_file).absolute().parent}"
+        )
     with _busy(as_json, f"tuning {target} ..."):
-        rep = tuning.tune(scenario, values, origin, wn=wn, zeta=zeta,
-                          threads=workers or studies.default_workers())
+        rep = tuning.tune(
+            scenario, values, origin, wn=wn, zeta=zeta, threads=workers or studies.default_workers()
+        )
     if write_file:  # whole or not at all: an existing file is replaced only by a complete one
         tmp = Path(write_file).with_name(Path(write_file).name + ".tmp")
         tmp.write_text(tuning.scenario_text(rep))
@@ -454,17 +587,29 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
 
 @cli.command()
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
-@click.option("--kind", type=click.Choice(["tracking", "error", "torque", "tde", "sweep", "batch"]),
-              default="error", show_default=True, help="Which figure (see README, Plots).")
-@click.option("--param", help="For --kind sweep: the batch parameter on the x axis (default: the first).")
-@click.option("--output", "-o", type=click.Path(dir_okay=False),
-              help="Image file, .png or .pdf (default: KIND.png in the first folder).")
+@click.option(
+    "--kind",
+    type=click.Choice(["tracking", "error", "torque", "tde", "sweep", "batch"]),
+    default="error",
+    show_default=True,
+    help="Which figure (see README, Plots).",
+)
+@click.option(
+    "--param", help="For --kind sweep: the batch parameter on the x axis (default: the first)."
+)
+@click.option(
+    "--output",
+    "-o",
+    type=click.Path(dir_okay=False),
+    help="Image file, .png or .pdf (default: KIND.png in the first folder).",
+)
 def plot(paths, kind, param, output):
     """Plot saved runs (several are overlaid) or a batch folder, as the paper's figures.
 
     Example: tdetsm plot runs/hsia runs/tsm --kind error -o errors.pdf
     """
     from . import plots
+
     fig = plots.figure(list(paths), kind, param)
     target = plots.save(fig, output or Path(paths[0]) / f"{kind}.png")
     click.echo(str(target))
@@ -472,18 +617,36 @@ def plot(paths, kind, param, output):
 
 @cli.command()
 @click.argument("scenario", shell_complete=complete_scenario)
-@click.option("--gamma", "gamma_values", metavar="VALUES", help="gamma values: START:STOP:STEP or a list 0,0.2,0.4.")
+@click.option(
+    "--gamma",
+    "gamma_values",
+    metavar="VALUES",
+    help="gamma values: START:STOP:STEP or a list 0,0.2,0.4.",
+)
 @click.option("--beta", "beta_values", metavar="VALUES", help="beta values (one for every joint).")
 @click.option("--m-bar", "m_bar_values", metavar="VALUES", help="Scales of the scenario's M_bar.")
 @click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True)
 @click.option("--duration", type=float, help="Trajectory time to simulate, s.")
 @click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only).")
-@click.option("--robot", shell_complete=complete_robot,
-              help="Robot: a name from `tdetsm robots` or a .urdf path (sets robot.urdf).")
+@click.option(
+    "--robot",
+    shell_complete=complete_robot,
+    help="Robot: a name from `tdetsm robots` or a .urdf path (sets robot.urdf).",
+)
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
-def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duration, payload, robot,
-          workers, as_json):
+def sweep(
+    scenario,
+    gamma_values,
+    beta_values,
+    m_bar_values,
+    controller,
+    duration,
+    payload,
+    robot,
+    workers,
+    as_json,
+):
     """One run per value of gamma, beta or an M_bar scale: RMS per column against the value.
 
     gamma = 0 is the sliding-mode law (33), gamma = 1 Jin's law (32).
@@ -491,22 +654,33 @@ def sweep(scenario, gamma_values, beta_values, m_bar_values, controller, duratio
     Example: tdetsm sweep scara-circle --gamma 0:1:0.1
     """
     from . import report, studies
-    given = [(n, v) for n, v in (("gamma", gamma_values), ("beta", beta_values), ("m-bar", m_bar_values)) if v]
+
+    given = [
+        (n, v)
+        for n, v in (("gamma", gamma_values), ("beta", beta_values), ("m-bar", m_bar_values))
+        if v
+    ]
     if len(given) != 1:
         raise click.UsageError("give exactly one of --gamma, --beta, --m-bar")
     param, text = given[0]
     values = studies.parse_values(text, f"--{param}")
     over, origin = _overrides(duration=duration, payload=payload, robot=robot)
     with _busy(as_json, f"sweeping {param} over {len(values)} values ..."):
-        rep = studies.sweep(scenario, param, values, over, origin, controller=controller,
-                            workers=workers)
+        rep = studies.sweep(
+            scenario, param, values, over, origin, controller=controller, workers=workers
+        )
     _emit(rep, as_json, report.print_sweep)
 
 
 @cli.command()
 @click.argument("scenario", shell_complete=complete_scenario)
-@click.option("--max-evals", type=click.IntRange(min=2, max=500), default=40, show_default=True,
-              help="Most Hsia runs the fit may take.")
+@click.option(
+    "--max-evals",
+    type=click.IntRange(min=2, max=500),
+    default=40,
+    show_default=True,
+    help="Most Hsia runs the fit may take.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def calibrate(scenario, max_evals, as_json):
     """Fit the Coulomb friction levels to the paper's Hsia row, then compare every controller.
@@ -514,6 +688,7 @@ def calibrate(scenario, max_evals, as_json):
     Example: tdetsm calibrate puma
     """
     from . import report, studies
+
     with _busy(as_json, f"fitting the friction of {scenario} to the paper's Hsia row ..."):
         rep = studies.calibrate(scenario, max_evals=max_evals)
     if as_json:
@@ -535,14 +710,18 @@ def reproduce(workers, as_json):
     Example: tdetsm reproduce
     """
     from . import report, studies
-    with _busy(as_json, f"running every table and sweep of the paper on {workers or 'all'} "
-                        "worker processes ..."):
+
+    with _busy(
+        as_json,
+        f"running every table and sweep of the paper on {workers or 'all'} worker processes ...",
+    ):
         rep = studies.reproduce(workers=workers)
     _emit(rep, as_json, report.print_reproduction)
 
 
 def _console(stderr: bool = False) -> Console:
     from rich.console import Console  # here: rich takes ~40 ms to import
+
     return Console(stderr=stderr)
 
 
@@ -574,15 +753,27 @@ class _busy:
 @cli.command()
 @click.argument("scenarios", nargs=-1, shell_complete=complete_scenario)
 @click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True)
-@click.option("--duration", type=float, help="Trajectory time to simulate, s (default: each scenario's).")
-@click.option("--batch", "batch_sizes", type=click.IntRange(min=1), multiple=True,
-              help="Also time a gamma x beta x seed study of N runs in batches; repeat "
-                   "for several N.")
-@click.option("--plugin", is_flag=True,
-              help="Also time the Python eq. (13) as a plug-in over the compiled plant, against "
-                   "the Python engine and the all-compiled run.")
-@click.option("--scaling", is_flag=True,
-              help="Batches of 1, 10, 100 and 1000 runs on 1 worker and on all cores.")
+@click.option(
+    "--duration", type=float, help="Trajectory time to simulate, s (default: each scenario's)."
+)
+@click.option(
+    "--batch",
+    "batch_sizes",
+    type=click.IntRange(min=1),
+    multiple=True,
+    help="Also time a gamma x beta x seed study of N runs in batches; repeat for several N.",
+)
+@click.option(
+    "--plugin",
+    is_flag=True,
+    help="Also time the Python eq. (13) as a plug-in over the compiled plant, against "
+    "the Python engine and the all-compiled run.",
+)
+@click.option(
+    "--scaling",
+    is_flag=True,
+    help="Batches of 1, 10, 100 and 1000 runs on 1 worker and on all cores.",
+)
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, workers, as_json):
@@ -602,6 +793,7 @@ def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, workers
     from . import bench as benchmark
     from . import report, studies
     from .scenarios import load_scenario
+
     if duration is not None and not duration > 0:
         raise UserInputError(f"--duration {duration:g}: must be > 0 s")
     names = list(scenarios) or [n for n, _ in list_scenarios()]
@@ -618,8 +810,11 @@ def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, workers
             for size in batch_sizes:
                 rows.append(benchmark.batch_case(name, controller, size, cores, duration))
             if scaling:
-                rows.extend(benchmark.scaling_cases(name, controller, workers=sorted({1, cores}),
-                                                    duration=duration))
+                rows.extend(
+                    benchmark.scaling_cases(
+                        name, controller, workers=sorted({1, cores}), duration=duration
+                    )
+                )
     if as_json:
         click.echo(json.dumps(dict(head, cases=rows)))
         return

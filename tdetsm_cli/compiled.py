@@ -61,17 +61,37 @@ def plant_arrays(sc) -> dict:
     return {
         "joint_type": _i([JOINT_TYPES[j.shortname()] for j in joints]),
         "parent": _i([model.parents[i] for i in range(1, model.njoints)]),
-        "axis": _f([np.asarray(getattr(j.extract(), "axis", np.zeros(3)), dtype=float)
-                    for j in joints]).reshape(n, 3),
-        "placement": _f([np.concatenate([model.jointPlacements[i].rotation.ravel(),
-                                         model.jointPlacements[i].translation])
-                         for i in range(1, model.njoints)]),
-        "inertia": _f([np.concatenate([[model.inertias[i].mass], model.inertias[i].lever,
-                                       model.inertias[i].inertia.ravel()])
-                       for i in range(1, model.njoints)]),
+        "axis": _f(
+            [np.asarray(getattr(j.extract(), "axis", np.zeros(3)), dtype=float) for j in joints]
+        ).reshape(n, 3),
+        "placement": _f(
+            [
+                np.concatenate(
+                    [
+                        model.jointPlacements[i].rotation.ravel(),
+                        model.jointPlacements[i].translation,
+                    ]
+                )
+                for i in range(1, model.njoints)
+            ]
+        ),
+        "inertia": _f(
+            [
+                np.concatenate(
+                    [
+                        [model.inertias[i].mass],
+                        model.inertias[i].lever,
+                        model.inertias[i].inertia.ravel(),
+                    ]
+                )
+                for i in range(1, model.njoints)
+            ]
+        ),
         "armature": _f(model.armature),
         "gravity": _f(model.gravity.linear),
-        "viscous": _f(fr.viscous), "coulomb": _f(fr.coulomb), "static": _f(fr.static),
+        "viscous": _f(fr.viscous),
+        "coulomb": _f(fr.coulomb),
+        "static": _f(fr.static),
         "stribeck_velocity": _f(fr.stribeck_velocity),
         "term_kind": _i([t[0] for t in terms]),
         "term_a": _f([t[1] for t in terms]).reshape(T, n),
@@ -103,21 +123,37 @@ def plant(sc) -> _core.Plant:
     return p
 
 
-def loop(sc, t: np.ndarray, reference, noise: np.ndarray | None,
-         profile: bool = False) -> _core.Loop:
+def loop(
+    sc, t: np.ndarray, reference, noise: np.ndarray | None, profile: bool = False
+) -> _core.Loop:
     """One run's ``_core.Loop``: its own plant, the instants, the reference and the noise."""
     q_des, qd_des, qdd_des = reference
-    return _core.Loop(plant(sc), _f(t), _f(q_des), _f(qd_des),
-                      _f(qdd_des), _f(sc.trajectory.start), None if noise is None else _f(noise),
-                      _f(sc.encoder.resolution), _f(sc.torque_limit), float(sc.divergence_error),
-                      bool(profile))
+    return _core.Loop(
+        plant(sc),
+        _f(t),
+        _f(q_des),
+        _f(qd_des),
+        _f(qdd_des),
+        _f(sc.trajectory.start),
+        None if noise is None else _f(noise),
+        _f(sc.encoder.resolution),
+        _f(sc.torque_limit),
+        float(sc.divergence_error),
+        bool(profile),
+    )
 
 
 def tde_controller(gains) -> _core.TDEController:
     """The compiled eq. (13) controller of a member's gains (``controllers.gains_for``)."""
-    return _core.TDEController(_f(gains.m_bar), _f(gains.k_p), _f(gains.k_d), _f(gains.beta),
-                               _f(gains.gamma), float(gains.period),
-                               None if gains.lpf_cutoff is None else float(gains.lpf_cutoff))
+    return _core.TDEController(
+        _f(gains.m_bar),
+        _f(gains.k_p),
+        _f(gains.k_d),
+        _f(gains.beta),
+        _f(gains.gamma),
+        float(gains.period),
+        None if gains.lpf_cutoff is None else float(gains.lpf_cutoff),
+    )
 
 
 def controller_steps(gains, y, q_d, qd_d, qdd_d, tau_applied):
@@ -130,6 +166,15 @@ def controller_steps(gains, y, q_d, qd_d, qdd_d, tau_applied):
 def friction_solve(friction, h, v, v_free, M, stuck, fixed=False):
     """The compiled friction impulse of one step: (v_next, p_dry, p_visc), or None when it
     found no consistent modes (friction.py's FrictionSolver(friction, h).solve)."""
-    return _core.friction_solve(_f(friction.viscous), _f(friction.coulomb), _f(friction.static),
-                                _f(friction.stribeck_velocity), float(h), _f(v), _f(v_free),
-                                _f(M), np.ascontiguousarray(stuck, dtype=bool), bool(fixed))
+    return _core.friction_solve(
+        _f(friction.viscous),
+        _f(friction.coulomb),
+        _f(friction.static),
+        _f(friction.stribeck_velocity),
+        float(h),
+        _f(v),
+        _f(v_free),
+        _f(M),
+        np.ascontiguousarray(stuck, dtype=bool),
+        bool(fixed),
+    )

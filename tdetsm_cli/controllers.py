@@ -97,8 +97,15 @@ class TDEController:
         self.g = gains
         L = float(gains.period)
         self._L, self._LL, self._half_L = L, L * L, 0.5 * L
-        self._joints = list(zip(*(np.asarray(x, dtype=float).tolist() for x in
-                                  (gains.m_bar, gains.k_p, gains.k_d, gains.beta, gains.gamma))))
+        self._joints = list(
+            zip(
+                *(
+                    np.asarray(x, dtype=float).tolist()
+                    for x in (gains.m_bar, gains.k_p, gains.k_d, gains.beta, gains.gamma)
+                ),
+                strict=True,
+            )
+        )
         a = None if gains.lpf_cutoff is None else float(gains.lpf_cutoff) * L  # alpha' = alpha L
         self._lpf = None if a is None else (a / (1.0 + a), 1.0 / (1.0 + a))
         self._started = False
@@ -131,14 +138,26 @@ class TDEController:
         if self._started:
             h = self._half_L
         else:  # s starts here: e(0), e_dot(0) and the integral's 0 (h = 0 keeps it 0.0)
-            self.e0 = [q - yi for q, yi in zip(q_d, y)]
-            self.e_dot0 = [qd - (yi - y1i) / L for qd, yi, y1i in zip(qd_d, y, y1)]
-            self.e_prev, self.int_e, h = self.e0, [0.0] * len(y), 0.0
+            self.e0 = [q - yi for q, yi in zip(q_d, y, strict=True)]
+            self.e_dot0 = [qd - (yi - y1i) / L for qd, yi, y1i in zip(qd_d, y, y1, strict=True)]
+            self.e_prev, self.int_e, h = tuple(self.e0), (0.0,) * len(y), 0.0
             self._started = True
         rows = []
         for yi, y1i, y2i, q, qd, qdd, tpi, ep, ip, e0, ed0, (mb, kp, kd, b, g) in zip(
-                y, y1, self.y2, q_d, qd_d, qdd_d, tp, self.e_prev, self.int_e, self.e0,
-                self.e_dot0, self._joints):
+            y,
+            y1,
+            self.y2,
+            q_d,
+            qd_d,
+            qdd_d,
+            tp,
+            self.e_prev,
+            self.int_e,
+            self.e0,
+            self.e_dot0,
+            self._joints,
+            strict=True,
+        ):
             qdd_past = (yi - 2.0 * y1i + y2i) / LL  # (14)
             e = q - yi
             e_dot = qd - (yi - y1i) / L
@@ -152,7 +171,8 @@ class TDEController:
             if lpf is not None:
                 t = lpf[0] * t + lpf[1] * tpi  # (35) with (34) as input
             rows.append((t, estimate, mb * u0, mb * v, s, e, ie))
-        (tau, self.n_hat, self.injection, self.correction, self.s, self.e_prev,
-         self.int_e) = zip(*rows)
+        (tau, self.n_hat, self.injection, self.correction, self.s, self.e_prev, self.int_e) = zip(
+            *rows, strict=True
+        )
         self.y2, self.y1 = y1, y
         return np.array(tau)

@@ -25,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
 from . import compiled
-from .errors import PluginError, SimulationDiverged, UserInputError
+from .errors import PluginError, UserInputError
 
 ENGINES = ("auto", "compiled", "compiled-plant", "python")
 PROCESS_CHUNK = 4  # runs per task sent to a worker process
@@ -50,23 +50,30 @@ def choose(sc, builtin: bool, requested: str = "auto") -> str:
     why = why_not_compiled(sc)
     if why is not None:
         if requested != "auto":
-            raise UserInputError(f"engine {requested!r}: the compiled plant cannot run "
-                                 f"{sc.name} ({why})")
+            raise UserInputError(
+                f"engine {requested!r}: the compiled plant cannot run {sc.name} ({why})"
+            )
         if why not in _noted:  # once per reason and process
             _noted.add(why)
-            print(f"tdetsm: note: running the Python implementation ({why}); it is about 30 "
-                  "times slower than the compiled core", file=sys.stderr)
+            print(
+                f"tdetsm: note: running the Python implementation ({why}); it is about 30 "
+                "times slower than the compiled core",
+                file=sys.stderr,
+            )
         return "python"
     if requested == "compiled" and not builtin:
-        raise UserInputError("engine 'compiled': only the built-in controllers are compiled; "
-                             "a plug-in runs on 'compiled-plant'")
+        raise UserInputError(
+            "engine 'compiled': only the built-in controllers are compiled; "
+            "a plug-in runs on 'compiled-plant'"
+        )
     if requested == "compiled-plant" or not builtin:
         return "compiled-plant"
     return "compiled"
 
 
-def simulate_batch(cases: list[tuple], threads: int = 1, *, profile: bool = False,
-                   engine: str = "auto") -> list:
+def simulate_batch(
+    cases: list[tuple], threads: int = 1, *, profile: bool = False, engine: str = "auto"
+) -> list:
     """Run ``(scenario, controller, seed)`` cases on ``threads`` workers; one result (or the
     run's ``SimulationDiverged`` / ``PluginError``) per case, in order.  Seed None means the
     scenario's ``run.seed``.  Every case is validated (and each plug-in built) before
@@ -76,6 +83,7 @@ def simulate_batch(cases: list[tuple], threads: int = 1, *, profile: bool = Fals
     or, when there are several and ``threads`` > 1, in as many spawned worker processes.
     """
     from .simulation import Prepared
+
     start = time.perf_counter()
     prepared = [Prepared(sc, controller, seed, profile, engine) for sc, controller, seed in cases]
     out: list = [None] * len(prepared)
@@ -85,17 +93,25 @@ def simulate_batch(cases: list[tuple], threads: int = 1, *, profile: bool = Fals
         closed = [prepared[i].closed_loop() for i in fast]
         compiled._core.run_batch(closed, max(1, threads))
         kind = "threads" if threads > 1 and len(fast) > 1 else "main"
-        for i, c in zip(fast, closed):
+        for i, c in zip(fast, closed, strict=True):
             out[i] = _stamp(prepared[i].finish(c), "compiled", kind)
     picklable = all(isinstance(cases[i][1], str) for i in slow)
     if threads > 1 and len(slow) > 1 and picklable:
-        tasks = [[(cases[i][0], cases[i][1], cases[i][2]) for i in slow[j:j + PROCESS_CHUNK]]
-                 for j in range(0, len(slow), PROCESS_CHUNK)]
-        with ProcessPoolExecutor(max_workers=min(threads, len(tasks)),
-                                 mp_context=get_context("spawn")) as pool:
-            done = [r for chunk in pool.map(_in_process, tasks, [profile] * len(tasks),
-                                            [engine] * len(tasks)) for r in chunk]
-        for i, r in zip(slow, done):
+        tasks = [
+            [(cases[i][0], cases[i][1], cases[i][2]) for i in slow[j : j + PROCESS_CHUNK]]
+            for j in range(0, len(slow), PROCESS_CHUNK)
+        ]
+        with ProcessPoolExecutor(
+            max_workers=min(threads, len(tasks)), mp_context=get_context("spawn")
+        ) as pool:
+            done = [
+                r
+                for chunk in pool.map(
+                    _in_process, tasks, [profile] * len(tasks), [engine] * len(tasks)
+                )
+                for r in chunk
+            ]
+        for i, r in zip(slow, done, strict=True):
             out[i] = _stamp(r, prepared[i].engine, "processes")
     else:
         for i in slow:

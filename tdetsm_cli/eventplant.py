@@ -12,11 +12,12 @@ so classical RK4 steps of length h (h divides the control period) are accurate t
 After each step the event functions are checked: a sliding joint whose velocity changed sign,
 a stuck joint whose holding torque |lambda| passed its breakaway level F_s.  The first event in
 the step is located on the step length (Illinois false position, to 1e-10 of the step), the
-state is moved there, and the new modes are decided by the set-valued friction solve of ``friction.py`` over a
-vanishing step (which handles coupled joints exactly: stick, or break away / reverse, the way
-the joint is pushed); then integration continues to the end of the period.  Should events pile
-up in one period (more than MAX_EVENTS, e.g. a chattering contact), the rest of that period is
-stepped with the first-order Moreau scheme of ``plant.py``, which is robust at any step.
+state is moved there, and the new modes are decided by the set-valued friction solve of
+``friction.py`` over a vanishing step (which handles coupled joints exactly: stick, or break
+away / reverse, the way the joint is pushed); then integration continues to the end of the
+period.  Should events pile up in one period (more than MAX_EVENTS, e.g. a chattering
+contact), the rest of that period is stepped with the first-order Moreau scheme of
+``plant.py``, which is robust at any step.
 
 ``core/plant.cpp`` is this class compiled, function for function (the default engine); this
 module is the reference it is tested against and the fallback where it cannot be built.
@@ -137,7 +138,8 @@ class EventPlant:
 
     def _rk4(self, t, q, v, tau, stuck, sigma, H, k1):
         q_new, v_new, f_int, d_int = rk4_step(
-            lambda tt, qq, vv: self._accel(tt, qq, vv, tau, stuck, sigma), t, q, v, H, k1)
+            lambda tt, qq, vv: self._accel(tt, qq, vv, tau, stuck, sigma), t, q, v, H, k1
+        )
         v_new[stuck] = 0.0
         return q_new, v_new, f_int, d_int
 
@@ -161,7 +163,9 @@ class EventPlant:
             qm, vm, _, _ = self._rk4(t, q, v, tau, stuck, sigma, theta * H, k1)
             km = self._accel(t + theta * H, qm, vm, tau, stuck, sigma)
             g = self._event_values(vm, stuck, sigma, km) / scale
-            return float(np.min(np.where(trig, g, np.inf))), self._triggered(qm, vm, stuck, sigma, km)
+            return float(np.min(np.where(trig, g, np.inf))), self._triggered(
+                qm, vm, stuck, sigma, km
+            )
 
         lo, hi = 0.0, 1.0
         glo = float(np.min(np.where(trig, g0 / scale, np.inf)))
@@ -208,9 +212,10 @@ class EventPlant:
         a_free = pin.aba(self.model, self.data, q, v, tau - tau_d)
         M = pin.crba(self.model, self.data, q)
         at_rest = v == 0.0
-        v_next, _, _ = self.decider.solve(v.tolist(), (v + DECIDE_STEP * a_free).tolist(),
-                                          M.tolist(), at_rest.tolist())
-        v_next = np.array(v_next)
+        decided, _, _ = self.decider.solve(
+            v.tolist(), (v + DECIDE_STEP * a_free).tolist(), M.tolist(), at_rest.tolist()
+        )
+        v_next = np.array(decided)
         new_stuck = at_rest & (v_next == 0.0)
         new_sigma = np.where(at_rest, np.sign(v_next), np.sign(v))
         # A stuck joint flagged for breakaway that the decision keeps stuck (a tie at F_s to
@@ -254,7 +259,11 @@ class EventPlant:
             last = k == steps - 1
             # the end state's dynamics: needed for a stuck joint's holding torque, and as the
             # next step's first stage inside the period (the next period has a new torque)
-            k_end = self._accel(target, q1, v1, tau, stuck, sigma) if (stuck.any() or not last) else None
+            k_end = (
+                self._accel(target, q1, v1, tau, stuck, sigma)
+                if (stuck.any() or not last)
+                else None
+            )
             trig = self._triggered(q1, v1, stuck, sigma, k_end)
             if not trig.any():
                 q, v, t, k1 = q1, v1, target, k_end

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
+
 from . import store
-from .batchfile import Run
 from .engines import simulate_batch
 from .errors import UserInputError
 
@@ -24,17 +24,18 @@ CHUNK_PER_WORKER = 8  # runs per worker in a local chunk: progress and resume at
 DASK_CHUNK = 4  # runs per Dask task
 
 
-def run_chunk(runs: list[tuple], threads: int = 1, keep_results: bool = False,
-              workers: str | None = None) -> list[tuple]:
+def run_chunk(
+    runs: list[tuple], threads: int = 1, keep_results: bool = False, workers: str | None = None
+) -> list[tuple]:
     """Run a chunk of ``(Run, validated scenario)`` pairs as one batch: ``(row, result or
     None)`` per run, in order.  ``keep_results`` returns the full results (for saving time
     series), else None; ``workers`` overrides the worker kind the results record."""
     try:
         outcomes = simulate_batch([(sc, r.controller, None) for r, sc in runs], threads=threads)
-    except Exception as exc:  # noqa: BLE001 - a failure of the batch is recorded per run
+    except Exception as exc:
         outcomes = [exc] * len(runs)
     out = []
-    for (r, sc), o in zip(runs, outcomes):
+    for (r, sc), o in zip(runs, outcomes, strict=True):
         if workers and hasattr(o, "workers"):
             o.workers = workers
         wall = getattr(o, "wall_time", 0.0)
@@ -49,12 +50,16 @@ def parse_executor(text: str) -> str:
     raise UserInputError(f"--executor {text!r}: one of local, dask-local, dask://HOST:PORT")
 
 
-def _chunks(runs: list[Run], size: int) -> list[list[Run]]:
-    return [runs[i:i + size] for i in range(0, len(runs), size)]
+def _chunks(runs: list[tuple], size: int) -> list[list[tuple]]:
+    return [runs[i : i + size] for i in range(0, len(runs), size)]
 
 
-def execute(runs: list[tuple], executor: str = "local", workers: int | None = None,
-            keep_results: bool = False) -> Iterator[list[tuple]]:
+def execute(
+    runs: list[tuple],
+    executor: str = "local",
+    workers: int | None = None,
+    keep_results: bool = False,
+) -> Iterator[list[tuple]]:
     """Run ``(Run, validated scenario)`` pairs; yield each chunk's ``(row, result)`` pairs as
     soon as it is done."""
     workers = workers or os.cpu_count() or 1
@@ -69,26 +74,32 @@ def execute(runs: list[tuple], executor: str = "local", workers: int | None = No
 
 def _dask(runs, executor, workers, keep_results):
     try:
-        from distributed import Client, LocalCluster, as_completed as dask_completed
+        from distributed import Client, LocalCluster
+        from distributed import as_completed as dask_completed
     except ImportError:
-        raise UserInputError(f"--executor {executor}: needs dask.distributed "
-                             "(pip install \"tdetsm[dask]\")") from None
+        raise UserInputError(
+            f'--executor {executor}: needs dask.distributed (pip install "tdetsm[dask]")'
+        ) from None
     cluster = None
     try:
         if executor == "dask-local":
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
             client = Client(cluster)
         else:
-            address = "tcp://" + executor[len("dask://"):]
+            address = "tcp://" + executor[len("dask://") :]
             try:
                 client = Client(address, timeout=10)
             except OSError as exc:
-                raise UserInputError(f"--executor {executor}: no Dask scheduler answers "
-                                     f"({exc})") from None
+                raise UserInputError(
+                    f"--executor {executor}: no Dask scheduler answers ({exc})"
+                ) from None
         with client:
-            futures = [client.submit(run_chunk, c, 1, keep_results, "dask", pure=False)
-                       for c in _chunks(runs, DASK_CHUNK)]
+            futures = [
+                client.submit(run_chunk, c, 1, keep_results, "dask", pure=False)
+                for c in _chunks(runs, DASK_CHUNK)
+            ]
             for f in dask_completed(futures):
                 yield f.result()
     finally:

@@ -25,15 +25,15 @@ a stuck joint whose holding impulse exceeds h F_s breaks away.  Should those fli
 a circle, every assignment of modes is tried in a fixed order (3^n small solves, rare).  Should
 none be consistent (the hysteresis F_s > F(v) can make coupled joints' conditions contradict
 each other), each joint's level is fixed whatever its mode, which makes the conditions those of
-a strictly convex problem with exactly one solution, and the search is run again.  A stuck joint's velocity is
-exactly zero, so its position does not move by a single bit.
+a strictly convex problem with exactly one solution, and the search is run again.  A stuck
+joint's velocity is exactly zero, so its position does not move by a single bit.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -53,12 +53,14 @@ class JointFriction:
     static: np.ndarray
     stribeck_velocity: np.ndarray
 
+    # whether any joint's breakaway level is above its sliding level (else F(v) = F_c)
+    has_stribeck: bool = field(init=False, repr=False, compare=False)
+
     def __post_init__(self):
-        # whether any joint's breakaway level is above its sliding level (else F(v) = F_c)
         object.__setattr__(self, "has_stribeck", bool(np.any(self.static > self.coulomb)))
 
     @classmethod
-    def none(cls, n: int) -> "JointFriction":
+    def none(cls, n: int) -> JointFriction:
         z = np.zeros(n)
         return cls(z, z.copy(), z.copy(), np.ones(n))
 
@@ -94,8 +96,9 @@ class FrictionSolver:
         self.hdF = (h * (friction.static - friction.coulomb)).tolist()
         self.inv_vs = (1.0 / friction.stribeck_velocity).tolist()
 
-    def solve(self, v: list, v_free: list, M: list, stuck: list,
-              fixed: bool = False) -> tuple[list, list, list]:
+    def solve(
+        self, v: list, v_free: list, M: list, stuck: list, fixed: bool = False
+    ) -> tuple[list, list, list]:
         """One step's friction.
 
         Parameters (plain lists)
@@ -120,7 +123,9 @@ class FrictionSolver:
         h_slide = [0.0] * n
         for i in range(n):
             x = v[i] * self.inv_vs[i]
-            h_slide[i] = self.hFc[i] + self.hdF[i] * math.exp(-x * x) if self.hdF[i] else self.hFc[i]
+            h_slide[i] = (
+                self.hFc[i] + self.hdF[i] * math.exp(-x * x) if self.hdF[i] else self.hFc[i]
+            )
         # A joint that keeps sliding the way it went feels the Stribeck level; one that breaks
         # away or reverses (passes through zero velocity) feels the breakaway level.
         keeps = [(not stuck[i]) and v[i] != 0.0 for i in rng]
@@ -133,11 +138,18 @@ class FrictionSolver:
             if S:
                 rhs = [Mvf[i] - mode[i] * level(i, mode[i], fixed) for i in S]
                 A = [[Ms[i][j] + (hB[i] if i == j else 0.0) for j in S] for i in S]
-                for i, x in zip(S, _solve_spd(A, rhs)):
+                for i, x in zip(S, _solve_spd(A, rhs), strict=True):
                     v_next[i] = x
             p = [_dot(Ms[i], v_next) - Mvf[i] for i in rng]
-            bad = [i for i in rng if (v_next[i] * mode[i] <= 0.0 if mode[i] != 0.0
-                                      else abs(p[i]) > level(i, 0.0, fixed))]
+            bad = [
+                i
+                for i in rng
+                if (
+                    v_next[i] * mode[i] <= 0.0
+                    if mode[i] != 0.0
+                    else abs(p[i]) > level(i, 0.0, fixed)
+                )
+            ]
             return v_next, p, bad
 
         def level(i, m, fixed):
@@ -151,8 +163,10 @@ class FrictionSolver:
             # Modes: 0 stuck, +1 / -1 sliding that way.  Warm start from the last step; then
             # flip every inconsistent joint (a slider that came out going the wrong way sticks,
             # a stuck joint that needs more than its bound slips the way it is pushed).
-            mode = [0.0 if stuck[i] else (1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0))
-                    for i in rng]
+            mode = [
+                0.0 if stuck[i] else (1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0))
+                for i in rng
+            ]
             seen = set()
             for _ in range(ACTIVE_SET_MAX_ITER):
                 v_next, p, bad = attempt(mode, fixed)
@@ -184,14 +198,14 @@ class FrictionSolver:
         return self._impulses(*found)
 
     def _impulses(self, v_next: list, p: list) -> tuple[list, list, list]:
-        p_visc = [-hb * vi for hb, vi in zip(self.hB, v_next)]
-        p_dry = [pi - pv for pi, pv in zip(p, p_visc)]
+        p_visc = [-hb * vi for hb, vi in zip(self.hB, v_next, strict=True)]
+        p_dry = [pi - pv for pi, pv in zip(p, p_visc, strict=True)]
         return v_next, p_dry, p_visc
 
 
 def _dot(a: list, b: list) -> float:
     acc = 0.0
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         acc += x * y
     return acc
 
@@ -219,8 +233,15 @@ def _solve_spd(A: list, b: list) -> list:
     return x
 
 
-def friction_impulse(friction: JointFriction, v: np.ndarray, v_free: np.ndarray, M: np.ndarray,
-                     h: float, stuck: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def friction_impulse(
+    friction: JointFriction,
+    v: np.ndarray,
+    v_free: np.ndarray,
+    M: np.ndarray,
+    h: float,
+    stuck: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Array form of ``FrictionSolver(friction, h).solve`` (for tests and scripts)."""
     out = FrictionSolver(friction, h).solve(v.tolist(), v_free.tolist(), M.tolist(), stuck.tolist())
-    return tuple(np.array(x) for x in out)
+    v_next, p_dry, p_visc = (np.array(x) for x in out)
+    return v_next, p_dry, p_visc

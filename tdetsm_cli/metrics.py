@@ -12,6 +12,7 @@ counts t >= the scenario's ``report.settle_time``.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from .errors import SimulationDiverged
@@ -19,9 +20,10 @@ from .scenarios import UNIT_LABELS, UNITS, Scenario
 from .simulation import SimulationResult
 
 ERROR_DEFINITION = {
-    "joint": "true joint error q_d - q at the control instants (plant position, not the measurement)",
+    "joint": "true joint error q_d - q at the control instants "
+    "(plant position, not the measurement)",
     "cartesian": "true end-effector error: forward kinematics of q_d minus that of the plant's q, "
-                 "at the control instants",
+    "at the control instants",
 }
 
 
@@ -50,9 +52,15 @@ def result_row(result: SimulationResult, unit: str) -> dict:
 def diverged_row(name: str, exc: Exception) -> dict:
     """The row of a run that stopped: diverged (SimulationDiverged), or failed (a plug-in's
     PluginError)."""
-    return {"controller": name, "status": "diverged" if isinstance(exc, SimulationDiverged) else "failed",
-            "message": str(exc), "t": getattr(exc, "t", None),
-            "rms": None, "rms_after_startup": None, "max": None}
+    return {
+        "controller": name,
+        "status": "diverged" if isinstance(exc, SimulationDiverged) else "failed",
+        "message": str(exc),
+        "t": getattr(exc, "t", None),
+        "rms": None,
+        "rms_after_startup": None,
+        "max": None,
+    }
 
 
 def report(scenario: Scenario, outcomes: dict[str, SimulationResult | SimulationDiverged]) -> dict:
@@ -69,8 +77,14 @@ def report(scenario: Scenario, outcomes: dict[str, SimulationResult | Simulation
     paper_rms = paper.get("rms", {})
     paper_payload = paper.get("payload", {})
     base = scenario.payload
-    ref = next((r for r in rows if r["controller"] == scenario.proposed and r["rms"]
-                and r["payload"] == base), None)
+    ref = next(
+        (
+            r
+            for r in rows
+            if r["controller"] == scenario.proposed and r["rms"] and r["payload"] == base
+        ),
+        None,
+    )
     paper_ref = paper_rms.get(scenario.proposed)
     for row in rows:
         name = row["controller"]
@@ -80,7 +94,9 @@ def report(scenario: Scenario, outcomes: dict[str, SimulationResult | Simulation
         row["ratio"] = _ratio(row["rms"], ref["rms"] if ref else None)
         if row["payload"] == base:
             row["paper_rms"] = paper_rms.get(name)
-        elif paper_payload and name == scenario.proposed and row["payload"] == paper_payload["mass"]:
+        elif (
+            paper_payload and name == scenario.proposed and row["payload"] == paper_payload["mass"]
+        ):
             row["paper_rms"] = paper_payload["rms"]
         else:
             row["paper_rms"] = None
@@ -103,19 +119,25 @@ def report(scenario: Scenario, outcomes: dict[str, SimulationResult | Simulation
     return out
 
 
-def _ratio(values, ref) -> list[float] | None:
+def _ratio(values, ref) -> list[float | None] | None:
     if not values or not ref:
         return None
-    return [a / b if (a is not None and b) else None for a, b in zip(values, ref)]
+    return [a / b if (a is not None and b) else None for a, b in zip(values, ref, strict=True)]
 
 
 def order_reproduced(rows: list[dict], order: list[str]) -> bool | None:
     """True when, on every column, the RMS falls strictly in the paper's order (largest first)."""
-    by_name = {r["controller"]: r["rms"] for r in rows if r.get("payload", 0.0) == rows[0].get("payload", 0.0)}
+    by_name = {
+        r["controller"]: r["rms"]
+        for r in rows
+        if r.get("payload", 0.0) == rows[0].get("payload", 0.0)
+    }
     if any(by_name.get(name) is None for name in order):
         return None
     ncol = len(by_name[order[0]])
-    return all(by_name[a][j] > by_name[b][j] for a, b in zip(order, order[1:]) for j in range(ncol))
+    return all(
+        by_name[a][j] > by_name[b][j] for a, b in itertools.pairwise(order) for j in range(ncol)
+    )
 
 
 def controller_label(name: str) -> str:

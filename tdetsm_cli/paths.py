@@ -38,5 +38,7 @@ def resolve(kind: str, name_or_path: str | Path, suffix: str, error: type[Except
     if shipped.is_file():
         return shipped
     what = {"urdf": "robot", "scenarios": "scenario"}.get(kind, kind)
-    raise error(f"unknown {what} {str(name_or_path)!r}: known {what}s are "
-                f"{', '.join(shipped_names(kind, suffix))}, or give a path to a {suffix} file")
+    raise error(
+        f"unknown {what} {str(name_or_path)!r}: known {what}s are "
+        f"{', '.join(shipped_names(kind, suffix))}, or give a path to a {suffix} file"
+    )

@@ -45,15 +45,15 @@ class Plant:
     disturbance: Disturbance
     h: float
     t: float = 0.0
-    q: np.ndarray = field(default=None)
-    v: np.ndarray = field(default=None)
+    q: np.ndarray = field(default_factory=lambda: np.zeros(0))  # initial state: empty = zeros
+    v: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self):
         self.model = self.robot.model
         self.data = self.model.createData()
         n = self.robot.n
-        self.q = np.zeros(n) if self.q is None else np.array(self.q, dtype=float)
-        self.v = np.zeros(n) if self.v is None else np.array(self.v, dtype=float)
+        self.q = np.zeros(n) if len(self.q) == 0 else np.array(self.q, dtype=float)
+        self.v = np.zeros(n) if len(self.v) == 0 else np.array(self.v, dtype=float)
         self.stuck = self.v == 0.0
         self.solver = FrictionSolver(self.friction, self.h)
         self.profile = False  # when True, advance() adds its wall time to self.timings

@@ -25,13 +25,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from .batchfile import lookup, show_value  # noqa: E402
-from .errors import UserInputError  # noqa: E402
-from .saved import load_run  # noqa: E402
-from .scenarios import UNIT_LABELS, UNITS  # noqa: E402
-from .summary import columns_and_unit, summarize  # noqa: E402
+from .batchfile import lookup, show_value
+from .errors import UserInputError
+from .saved import load_run
+from .scenarios import UNIT_LABELS, UNITS
+from .summary import columns_and_unit, summarize
 
 KINDS = ("tracking", "error", "torque", "tde", "sweep", "batch")
 RUN_KINDS = ("tracking", "error", "torque", "tde")
@@ -47,7 +47,7 @@ class SavedRun:
         self.unit = self.meta["unit"]
         self.space = self.meta["space"]
 
-    def label(self, others: list["SavedRun"]) -> str:
+    def label(self, others: list[SavedRun]) -> str:
         """The controller, and the parameters that differ between the runs plotted."""
         text = self.meta["controller"]
         keys = sorted({k for r in others for k in r.meta["overrides"]} - {"run.seed"})
@@ -55,7 +55,7 @@ class SavedRun:
         if len({r.meta["seed"] for r in others}) > 1:
             diff.append("run.seed")
         extra = [f"{k.split('.')[-1]} = {show_value(self.value(k))}" for k in diff]
-        return ", ".join([text] + extra)
+        return ", ".join([text, *extra])
 
     def value(self, dotted: str):
         """A scenario value of the run as it ran (from the resolved tables)."""
@@ -69,7 +69,9 @@ def _runs(paths: list[Path]) -> list[SavedRun]:
         if (p / "run.npz").exists():
             runs.append(SavedRun(p))
         elif (p / "runs").is_dir():  # a batch folder saved with save_series
-            runs.extend(SavedRun(q) for q in sorted((p / "runs").iterdir()) if (q / "run.npz").exists())
+            runs.extend(
+                SavedRun(q) for q in sorted((p / "runs").iterdir()) if (q / "run.npz").exists()
+            )
         else:
             raise UserInputError(f"{p}: not a saved run (run.npz) nor a batch folder with runs/")
     if not runs:
@@ -88,8 +90,13 @@ def _grid(n: int, rows: int = 1, width: float = 4.2, height: float = 2.6):
     figure and ``at(row, i)``: panel i's axes of that row."""
     cols = min(n, MAX_COLUMNS)
     blocks = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows * blocks, cols, figsize=(width * cols, height * rows * blocks),
-                             squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        rows * blocks,
+        cols,
+        figsize=(width * cols, height * rows * blocks),
+        squeeze=False,
+        layout="constrained",
+    )
 
     def at(row: int, i: int):
         return axes[(i // cols) * rows + row][i % cols]
@@ -129,6 +136,7 @@ def _positions(run: SavedRun):
     """Desired and actual end-effector positions (m) of a saved cartesian run."""
     from .scenarios import scenario_from_raw
     from .simulation import frame_positions
+
     sc = scenario_from_raw(run.meta["scenario_file"], run.meta["resolved"])
     return frame_positions(sc.output, run.a["q_des"]), frame_positions(sc.output, run.a["q"])
 
@@ -178,8 +186,7 @@ def tde(runs: list[SavedRun]):
             c.plot(r.a["t"], r.a["correction"][:, i], lw=0.8, label=f"TSM, {lab}")
         at(0, i).set(title=f"{name}: soft terms (Fig. 3a)", ylabel="N m")
         at(1, i).set(title=f"{name}: hard terms (Fig. 3b)", ylabel="N m")
-        at(2, i).set(title=f"{name}: injection, TSM (Fig. 5)",
-                       xlabel="t (s)", ylabel="N m")
+        at(2, i).set(title=f"{name}: injection, TSM (Fig. 5)", xlabel="t (s)", ylabel="N m")
         for row in range(3):
             at(row, i).legend(fontsize=6)
     return fig
@@ -195,28 +202,47 @@ def sweep(folder: Path, param: str | None = None):
     varied = [p for p in params if len({json.dumps(g[p]) for g in rep["groups"]}) > 1]
     param = param or (varied or params)[0]
     if param not in params:
-        raise UserInputError(f"--param {param}: not a parameter of {folder}; one of {', '.join(params)}")
+        raise UserInputError(
+            f"--param {param}: not a parameter of {folder}; one of {', '.join(params)}"
+        )
     others = [p for p in varied if p != param]
     cols, unit = columns_and_unit(rep)
     unit = unit or "report unit"
     one_scenario = len({g["scenario"] for g in rep["groups"]}) == 1
-    lines = dict.fromkeys((g["scenario"], g["controller"], *(json.dumps(g[o]) for o in others))
-                          for g in rep["groups"])
+    lines = dict.fromkeys(
+        (g["scenario"], g["controller"], *(json.dumps(g[o]) for o in others)) for g in rep["groups"]
+    )
     fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
         ax = at(0, i)
         for line in lines:
-            gs = [g for g in rep["groups"]
-                  if (g["scenario"], g["controller"], *(json.dumps(g[o]) for o in others)) == line
-                  and c in g["rms"] and isinstance(g[param], (int, float))]
+            gs = [
+                g
+                for g in rep["groups"]
+                if (g["scenario"], g["controller"], *(json.dumps(g[o]) for o in others)) == line
+                and c in g["rms"]
+                and isinstance(g[param], (int, float))
+            ]
             gs.sort(key=lambda g: g[param])
             if not gs:
                 continue
             name = line[1] if one_scenario else f"{line[0]} {line[1]}"
-            name = ", ".join([name] + [f"{o} = {show_value(json.loads(v))}" for o, v in zip(others, line[2:])])
-            ax.errorbar([g[param] for g in gs], [g["rms"][c]["mean"] for g in gs],
-                        yerr=[g["rms"][c]["std"] for g in gs], marker="o", ms=3, capsize=2,
-                        label=name)
+            name = ", ".join(
+                [name]
+                + [
+                    f"{o} = {show_value(json.loads(v))}"
+                    for o, v in zip(others, line[2:], strict=True)
+                ]
+            )
+            ax.errorbar(
+                [g[param] for g in gs],
+                [g["rms"][c]["mean"] for g in gs],
+                yerr=[g["rms"][c]["std"] for g in gs],
+                marker="o",
+                ms=3,
+                capsize=2,
+                label=name,
+            )
         ax.set(title=f"RMS error {c} against {param}", xlabel=param, ylabel=f"RMS {c} ({unit})")
         ax.legend(fontsize=6)
     fig.suptitle("mean over the seeds, bars: one standard deviation", fontsize=8)
@@ -233,9 +259,14 @@ def batch(folder: Path):
         ax = at(0, i)
         gs = [g for g in rep["groups"] if c in g["rms"]]
         x = range(len(gs))
-        for k, g in zip(x, gs):
-            ax.bar(k, g["rms"][c]["mean"], yerr=g["rms"][c]["std"], capsize=3,
-                   label=f"{g['controller']} ({g['runs']} runs)")
+        for k, g in zip(x, gs, strict=True):
+            ax.bar(
+                k,
+                g["rms"][c]["mean"],
+                yerr=g["rms"][c]["std"],
+                capsize=3,
+                label=f"{g['controller']} ({g['runs']} runs)",
+            )
         ax.set_xticks(list(x), [g["controller"] for g in gs])
         ax.set(title=f"RMS error {c} over the batch", ylabel=f"RMS {c} ({unit})")
         ax.legend(fontsize=7)
@@ -251,7 +282,9 @@ def figure(paths: list[str | Path], kind: str, param: str | None = None):
         if not p.is_dir():
             raise UserInputError(f"{p}: no such folder (a saved run or a batch results folder)")
     if kind in RUN_KINDS:
-        return {"tracking": tracking, "error": error, "torque": torque, "tde": tde}[kind](_runs(paths))
+        return {"tracking": tracking, "error": error, "torque": torque, "tde": tde}[kind](
+            _runs(paths)
+        )
     if len(paths) != 1 or not (paths[0] / "results.csv").exists():
         raise UserInputError(f"--kind {kind}: needs one batch folder with results.csv")
     return sweep(paths[0], param) if kind == "sweep" else batch(paths[0])

@@ -41,10 +41,11 @@ import importlib
 import importlib.util
 import inspect
 import sys
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -63,10 +64,11 @@ class Plugin:
     factory: Callable
 
 
-@lru_cache(maxsize=None)
+@cache
 def entry_points() -> dict[str, str]:
     """Installed plug-ins: name -> "module:Class", from the ``tdetsm.controllers`` group."""
     from importlib.metadata import entry_points as eps
+
     return {ep.name: ep.value for ep in eps(group=ENTRY_POINT_GROUP)}
 
 
@@ -87,24 +89,34 @@ def resolve(spec: str) -> Plugin:
     return _resolve(spec)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _resolve(spec: str) -> Plugin:
     target = entry_points().get(spec, spec)
     if ":" not in target:
-        raise PluginError(f"unknown controller {spec!r}: one of {', '.join(CONTROLLERS)}, an "
-                          f"installed plug-in ({', '.join(entry_points()) or 'none installed'}), "
-                          "or a plug-in of your own: path/to/file.py:Class or package.module:Class")
+        raise PluginError(
+            f"unknown controller {spec!r}: one of {', '.join(CONTROLLERS)}, an "
+            f"installed plug-in ({', '.join(entry_points()) or 'none installed'}), "
+            "or a plug-in of your own: path/to/file.py:Class or package.module:Class"
+        )
     where, _, attr = target.rpartition(":")
     if not where or not attr.isidentifier():
         raise PluginError(f"controller {spec!r}: expected FILE.py:Class or module:Class")
-    module = _load_file(spec, where) if where.endswith(".py") or "/" in where else _import(spec, where)
+    module = (
+        _load_file(spec, where) if where.endswith(".py") or "/" in where else _import(spec, where)
+    )
     factory = getattr(module, attr, None)
     if factory is None:
-        classes = sorted(k for k, v in vars(module).items()
-                         if inspect.isclass(v) and not k.startswith("_")
-                         and getattr(v, "__module__", None) == module.__name__)
-        raise PluginError(f"controller {spec!r}: no {attr} in {where} "
-                          f"(it defines: {', '.join(classes) or 'no classes'})")
+        classes = sorted(
+            k
+            for k, v in vars(module).items()
+            if inspect.isclass(v)
+            and not k.startswith("_")
+            and getattr(v, "__module__", None) == module.__name__
+        )
+        raise PluginError(
+            f"controller {spec!r}: no {attr} in {where} "
+            f"(it defines: {', '.join(classes) or 'no classes'})"
+        )
     if not callable(factory):
         raise PluginError(f"controller {spec!r}: {attr} is not a class")
     if inspect.isclass(factory):
@@ -117,8 +129,10 @@ def check_protocol(obj, spec: str, what: str):
     PluginError naming ``spec`` and ``what`` does not meet the protocol."""
     missing = [m for m in ("reset", "step") if not callable(getattr(obj, m, None))]
     if missing:
-        raise PluginError(f"controller {spec}: {what} does not meet the controller protocol: "
-                          f"no method {' or '.join(missing)} (see tdetsm_cli.plugins)")
+        raise PluginError(
+            f"controller {spec}: {what} does not meet the controller protocol: "
+            f"no method {' or '.join(missing)} (see tdetsm_cli.plugins)"
+        )
     return obj
 
 
@@ -130,43 +144,56 @@ def _load_file(spec: str, where: str):
     name = f"tdetsm_plugin_{resolved.stem}_{hashlib.sha1(str(resolved).encode()).hexdigest()[:8]}"
     if name in sys.modules:
         return sys.modules[name]
-    loader = importlib.util.spec_from_file_location(name, resolved)
-    module = importlib.util.module_from_spec(loader)
+    found = importlib.util.spec_from_file_location(name, resolved)
+    if found is None or found.loader is None:
+        raise PluginError(f"controller {spec!r}: {where} is not a Python file")
+    module = importlib.util.module_from_spec(found)
     sys.modules[name] = module  # dataclasses and pickling look the module up by name
     try:
-        loader.loader.exec_module(module)
-    except Exception as exc:  # noqa: BLE001 - the user's file: its error, in one line
+        found.loader.exec_module(module)
+    except Exception as exc:
         del sys.modules[name]
-        raise PluginError(f"controller {spec!r}: {where} failed to load: "
-                          f"{type(exc).__name__}: {exc}") from None
+        raise PluginError(
+            f"controller {spec!r}: {where} failed to load: {type(exc).__name__}: {exc}"
+        ) from None
     return module
 
 
 def _import(spec: str, where: str):
     try:
         return importlib.import_module(where)
-    except Exception as exc:  # noqa: BLE001
-        raise PluginError(f"controller {spec!r}: cannot import {where}: "
-                          f"{type(exc).__name__}: {exc}") from None
+    except Exception as exc:
+        raise PluginError(
+            f"controller {spec!r}: cannot import {where}: {type(exc).__name__}: {exc}"
+        ) from None
 
 
 def build(plugin: Plugin, sc) -> Any:
     """The plug-in's controller for a scenario: parameters filled by name (module docstring)."""
     gains = sc.gains
-    offered = {"n": sc.n, "period": gains.period, "m_bar": gains.m_bar, "k_p": gains.k_p,
-               "k_d": gains.k_d, "beta": gains.beta, "gamma": gains.gamma,
-               "lpf_cutoff": gains.lpf_cutoff}
+    offered = {
+        "n": sc.n,
+        "period": gains.period,
+        "m_bar": gains.m_bar,
+        "k_p": gains.k_p,
+        "k_d": gains.k_d,
+        "beta": gains.beta,
+        "gamma": gains.gamma,
+        "lpf_cutoff": gains.lpf_cutoff,
+    }
     options = {k: _option(v) for k, v in sc.options.items()}
     try:
-        params = inspect.signature(plugin.factory).parameters
+        params: Mapping[str, inspect.Parameter] = inspect.signature(plugin.factory).parameters
     except (TypeError, ValueError):
         params = {}
     takes_any = any(p.kind is p.VAR_KEYWORD for p in params.values())
     named = [k for k, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
     for key in options:
         if key not in named and not takes_any:
-            raise ScenarioError(f"{sc.path}: control.options.{key}: not an option of controller "
-                                f"{plugin.spec!r} (it takes: {', '.join(named) or 'nothing'})")
+            raise ScenarioError(
+                f"{sc.path}: control.options.{key}: not an option of controller "
+                f"{plugin.spec!r} (it takes: {', '.join(named) or 'nothing'})"
+            )
     kwargs = dict(options) if takes_any else {}
     for key in named:
         if key in options:
@@ -174,18 +201,23 @@ def build(plugin: Plugin, sc) -> Any:
         elif key in offered and offered[key] is not None:
             kwargs[key] = offered[key]
         elif params[key].default is inspect.Parameter.empty:
-            raise ScenarioError(f"{sc.path}: control.options.{key}: missing: controller "
-                                f"{plugin.spec!r} needs it")
+            raise ScenarioError(
+                f"{sc.path}: control.options.{key}: missing: controller {plugin.spec!r} needs it"
+            )
     try:
         ctrl = plugin.factory(**kwargs)
-    except Exception as exc:  # noqa: BLE001 - the plug-in's own check of its options
-        raise PluginError(f"controller {plugin.spec!r}: building it failed: "
-                          f"{type(exc).__name__}: {exc}") from None
+    except Exception as exc:
+        raise PluginError(
+            f"controller {plugin.spec!r}: building it failed: {type(exc).__name__}: {exc}"
+        ) from None
     return check_protocol(ctrl, repr(plugin.spec), "the object it builds")
 
 
 def _option(value):
-    if isinstance(value, list) and value and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
+    ):
         return np.array(value, dtype=float)
     return value

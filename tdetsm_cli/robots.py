@@ -6,24 +6,23 @@ magnitude set by the scenario (the paper uses g = 9.8 m/s^2).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-from pathlib import Path
-
 import contextlib
 import logging
 import os
 import sys
+from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import TYPE_CHECKING
 from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
 
-logging.getLogger("yourdfpy").setLevel(logging.ERROR)  # its warnings are ours to report, once
-
-from .catalog import ERD_ARMS, erd_arms, erd_root, known_robots  # noqa: F401 (offered here too)
+from .catalog import ERD_ARMS, erd_arms, erd_root, known_robots
 from .errors import RobotError
 from .paths import resolve, shipped_names
+
+logging.getLogger("yourdfpy").setLevel(logging.ERROR)  # its warnings are ours to report, once
 
 if TYPE_CHECKING:
     import yourdfpy  # imported by check_urdf: it takes 0.7 s (trimesh, scipy)
@@ -55,8 +54,8 @@ class Robot:
     lower: np.ndarray
     upper: np.ndarray
     velocity_limit: np.ndarray
-    damping: np.ndarray = None
-    friction: np.ndarray = None
+    damping: np.ndarray  # the URDF's <dynamics damping>, N m s/rad (0 where none)
+    friction: np.ndarray  # the URDF's <dynamics friction>, N m (0 where none)
     locked: tuple[str, ...] = ()
 
     @property
@@ -116,16 +115,19 @@ def resolve_urdf(name_or_path: str | Path) -> Path:
         if found is None:
             root = erd_root()
             where = f"in {root}" if root else "(example-robot-data is not installed)"
-            raise RobotError(f"robot {name!r}: example-robot-data's {ERD_ARMS[name]} is not "
-                             f"there {where}")
+            raise RobotError(
+                f"robot {name!r}: example-robot-data's {ERD_ARMS[name]} is not there {where}"
+            )
         return found
     try:
         return resolve("urdf", name_or_path, ".urdf", RobotError)
     except RobotError as exc:
         if Path(name).suffix == ".urdf" or Path(name).exists():
             raise
-        raise RobotError(f"unknown robot {name!r}: known robots are {', '.join(known_robots())}, "
-                         "or give a path to a .urdf file") from exc
+        raise RobotError(
+            f"unknown robot {name!r}: known robots are {', '.join(known_robots())}, "
+            "or give a path to a .urdf file"
+        ) from exc
 
 
 @contextlib.contextmanager
@@ -142,24 +144,29 @@ def _stderr_silenced():
         os.close(saved)
 
 
-def _parse_xml(path: Path) -> ElementTree.ElementTree:
+def _parse_xml(path: Path) -> ElementTree.Element:
     """The URDF's XML, parsed strictly: yourdfpy would recover from broken XML, and Pinocchio
     print to stderr."""
     try:
-        return ElementTree.parse(path)
+        root = ElementTree.parse(path).getroot()
     except ElementTree.ParseError as exc:
         raise RobotError(f"{path}: not valid XML ({exc})") from None
     except OSError as exc:
         raise RobotError(f"{path}: cannot be read ({exc.strerror})") from None
+    if root is None:
+        raise RobotError(f"{path}: not valid XML (no root element)")
+    return root
 
 
 def check_urdf(path: Path) -> yourdfpy.URDF:
     """Parse and validate a URDF with yourdfpy (meshes are not needed and not loaded)."""
     _parse_xml(path)
     import yourdfpy
+
     try:
-        urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False,
-                                  load_collision_meshes=False)
+        urdf = yourdfpy.URDF.load(
+            str(path), load_meshes=False, build_scene_graph=False, load_collision_meshes=False
+        )
     except Exception as exc:  # yourdfpy raises lxml / ValueError / KeyError on broken files
         raise RobotError(f"{path}: not a valid URDF ({exc})") from None
     if not urdf.validate():
@@ -169,7 +176,7 @@ def check_urdf(path: Path) -> yourdfpy.URDF:
 
 def describe(robot: Robot) -> dict:
     """Links, joints, limits and total mass of a robot, as plain data."""
-    links = _parse_xml(robot.urdf).getroot().findall("link")
+    links = _parse_xml(robot.urdf).findall("link")
     masses = [robot.model.inertias[i].mass for i in range(1, robot.model.njoints)]
     return {
         "name": robot.name,
@@ -188,12 +195,14 @@ def describe(robot: Robot) -> dict:
 def _arm_xml(path: Path) -> str:
     """The URDF's text for Pinocchio: continuous joints as revolute on [-4 pi, 4 pi] (the same
     dynamics; q stays one angle per joint), a floating or planar joint refused."""
-    tree = _parse_xml(path)
-    for joint in tree.getroot().iter("joint"):
+    root = _parse_xml(path)
+    for joint in root.iter("joint"):
         kind = joint.get("type")
         if kind in ("floating", "planar"):
-            raise RobotError(f"{path}: joint {joint.get('name')!r} is {kind}: tdetsm simulates "
-                             "fixed-base arms (revolute and prismatic joints)")
+            raise RobotError(
+                f"{path}: joint {joint.get('name')!r} is {kind}: tdetsm simulates "
+                "fixed-base arms (revolute and prismatic joints)"
+            )
         if kind == "continuous":
             joint.set("type", "revolute")
             limit = joint.find("limit")
@@ -201,7 +210,7 @@ def _arm_xml(path: Path) -> str:
                 limit = ElementTree.SubElement(joint, "limit", effort="0", velocity="0")
             limit.set("lower", repr(-CONTINUOUS_RANGE))
             limit.set("upper", repr(CONTINUOUS_RANGE))
-    return ElementTree.tostring(tree.getroot(), encoding="unicode")
+    return ElementTree.tostring(root, encoding="unicode")
 
 
 def _check_inertia(path: Path, model: pin.Model) -> None:
@@ -210,20 +219,26 @@ def _check_inertia(path: Path, model: pin.Model) -> None:
         I = model.inertias[i]
         eig = np.linalg.eigvalsh(I.inertia)
         if I.mass < 0 or eig.min() < -1e-12 * max(1.0, eig.max()):
-            raise RobotError(f"{path}: the inertia carried by joint {model.names[i]!r} is not "
-                             f"positive semi-definite (mass {I.mass:g}, eigenvalues "
-                             f"{', '.join(f'{e:.3g}' for e in eig)})")
+            raise RobotError(
+                f"{path}: the inertia carried by joint {model.names[i]!r} is not "
+                f"positive semi-definite (mass {I.mass:g}, eigenvalues "
+                f"{', '.join(f'{e:.3g}' for e in eig)})"
+            )
     q = np.clip(np.zeros(model.nq), model.lowerPositionLimit, model.upperPositionLimit)
     M = mass_matrix(model, model.createData(), q)
     eig = np.linalg.eigvalsh(M)
     if eig.min() <= 0.0:
         j = int(np.argmin(np.diag(M)))
-        raise RobotError(f"{path}: the joint-space inertia is not positive definite "
-                         f"(smallest eigenvalue {eig.min():.3g}; joint {model.names[j + 1]!r} "
-                         "moves no mass: give its child link an inertia, or lock it)")
+        raise RobotError(
+            f"{path}: the joint-space inertia is not positive definite "
+            f"(smallest eigenvalue {eig.min():.3g}; joint {model.names[j + 1]!r} "
+            "moves no mass: give its child link an inertia, or lock it)"
+        )
 
 
-def load_robot(name_or_path: str | Path, *, gravity: float = 9.81, lock=(), validate: bool = True) -> Robot:
+def load_robot(
+    name_or_path: str | Path, *, gravity: float = 9.81, lock=(), validate: bool = True
+) -> Robot:
     """Load a robot by name (``"planar_2dof"``, ``"ur5"``) or URDF path.
 
     ``gravity`` is the magnitude in m/s^2 along -z.  ``lock`` names joints held fixed (at 0,
@@ -246,27 +261,30 @@ def load_robot(name_or_path: str | Path, *, gravity: float = 9.81, lock=(), vali
     if model.nv == 0:
         raise RobotError(f"{path}: the URDF has no movable joint")
     if model.nq != model.nv:
-        raise RobotError(f"{path}: only revolute and prismatic joints are supported "
-                         f"(nq = {model.nq}, nv = {model.nv})")
+        raise RobotError(
+            f"{path}: only revolute and prismatic joints are supported "
+            f"(nq = {model.nq}, nv = {model.nv})"
+        )
     lock = tuple(lock)
     if lock:
-        names = [model.names[j] for j in range(1, model.njoints)]
+        names: list[str] | tuple[str, ...] = [model.names[j] for j in range(1, model.njoints)]
         bad = [j for j in lock if j not in names]
         if bad:
-            raise RobotError(f"{path}: lock: no movable joint {bad[0]!r} (joints: {', '.join(names)})")
+            raise RobotError(
+                f"{path}: lock: no movable joint {bad[0]!r} (joints: {', '.join(names)})"
+            )
         if len(set(lock)) == len(names):
             raise RobotError(f"{path}: lock: every joint would be locked")
         lo, hi = model.lowerPositionLimit, model.upperPositionLimit
-        q_ref = np.where((lo <= 0.0) & (0.0 <= hi), 0.0, 0.5 * (lo + hi))
+        q_ref = np.where((lo <= 0.0) & (hi >= 0.0), 0.0, 0.5 * (lo + hi))
         model = pin.buildReducedModel(model, [model.getJointId(j) for j in lock], q_ref)
     _check_inertia(path, model)
     model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
-    names = tuple(model.names[j] for j in range(1, model.njoints))
     return Robot(
         name=path.stem if str(name_or_path) not in ERD_ARMS else str(name_or_path),
         urdf=path,
         model=model,
-        joint_names=names,
+        joint_names=tuple(model.names[j] for j in range(1, model.njoints)),
         effort_limit=np.array(model.effortLimit, dtype=float),
         lower=np.array(model.lowerPositionLimit, dtype=float),
         upper=np.array(model.upperPositionLimit, dtype=float),

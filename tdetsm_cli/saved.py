@@ -31,13 +31,31 @@ from .errors import UserInputError
 from .scenarios import Scenario, scenario_from_raw
 from .simulation import SimulationResult, simulate
 
-SERIES = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "y", "tau_cmd", "tau", "n_hat",
-          "injection", "correction", "s", "soft", "hard", "tde_error_soft", "tde_error_hard",
-          "saturated", "error")
+SERIES = (
+    "t",
+    "q",
+    "qd",
+    "q_des",
+    "qd_des",
+    "qdd_des",
+    "y",
+    "tau_cmd",
+    "tau",
+    "n_hat",
+    "injection",
+    "correction",
+    "s",
+    "soft",
+    "hard",
+    "tde_error_soft",
+    "tde_error_hard",
+    "saturated",
+    "error",
+)
 
 
 def versions() -> dict:
-    out = {"python": platform.python_version()}
+    out: dict[str, str | None] = {"python": platform.python_version()}
     for dist in ("tdetsm", "pin", "numpy"):
         try:
             out[dist] = metadata.version(dist)
@@ -61,12 +79,23 @@ def save_run(folder: str | Path, sc: Scenario, result: SimulationResult, run: Ru
         writer = csv.DictWriter(fh, fieldnames=list(rec))
         writer.writeheader()
         writer.writerow(rec)
-    meta = {"scenario": run.scenario, "scenario_file": run.path, "overrides": run.overrides,
-            "controller": run.controller, "seed": run.seed, "params": run.params,
-            "run_id": run.run_id, "unit": sc.unit, "space": sc.output.space,
-            "columns": list(sc.output.columns), "joints": list(sc.robot.joint_names),
-            "resolved": sc.raw, "engine": result.engine, "workers": result.workers,
-            "versions": versions()}
+    meta = {
+        "scenario": run.scenario,
+        "scenario_file": run.path,
+        "overrides": run.overrides,
+        "controller": run.controller,
+        "seed": run.seed,
+        "params": run.params,
+        "run_id": run.run_id,
+        "unit": sc.unit,
+        "space": sc.output.space,
+        "columns": list(sc.output.columns),
+        "joints": list(sc.robot.joint_names),
+        "resolved": sc.raw,
+        "engine": result.engine,
+        "workers": result.workers,
+        "versions": versions(),
+    }
     (folder / "run.json").write_text(json.dumps(meta, indent=1, default=_plain) + "\n")
     return folder
 
@@ -95,12 +124,23 @@ def rerun(folder: str | Path) -> dict:
     """Run a saved run again; {"identical": bool, "max_difference": {array: float}}."""
     meta, arrays = load_run(folder)
     sc = scenario_from_raw(meta["scenario_file"], meta["resolved"])
-    result = simulate(sc, meta["controller"], seed=meta["seed"],
-                      engine=meta.get("engine") or "auto")
+    result = simulate(
+        sc, meta["controller"], seed=meta["seed"], engine=meta.get("engine") or "auto"
+    )
     diff = {}
     for name in SERIES:
         a, b = arrays[name], getattr(result, name)
-        diff[name] = 0.0 if np.array_equal(a, b) else float(np.max(np.abs(a.astype(float) - b.astype(float))))
-    return {"folder": str(folder), "identical": all(v == 0.0 for v in diff.values()),
-            "max_difference": diff, "engine": result.engine, "workers": result.workers,
-            "saved_with": meta["versions"], "now": versions()}
+        diff[name] = (
+            0.0
+            if np.array_equal(a, b)
+            else float(np.max(np.abs(a.astype(float) - b.astype(float))))
+        )
+    return {
+        "folder": str(folder),
+        "identical": all(v == 0.0 for v in diff.values()),
+        "max_difference": diff,
+        "engine": result.engine,
+        "workers": result.workers,
+        "saved_with": meta["versions"],
+        "now": versions(),
+    }

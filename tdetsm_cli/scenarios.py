@@ -6,12 +6,14 @@ the plant, sensor, controller and trajectory objects a run needs.  All values in
 the only non-SI inputs are named as such (``positions_deg``), converted here.
 
 A file may start from another with ``extends = "NAME"``: tables merge key by key, the
-child's values win; a table whose ``kind`` the child changes (a trajectory) is replaced whole.  Command-line and Python overrides are dotted keys
-(``{"control.gamma": 0.6}``) applied before validation, so they are checked the same way.
+child's values win; a table whose ``kind`` the child changes (a trajectory) is replaced
+whole.  Command-line and Python overrides are dotted keys (``{"control.gamma": 0.6}``)
+applied before validation, so they are checked the same way.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,8 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .catalog import list_scenarios, scenario_names  # noqa: F401 (the API offers them here too)
-from .catalog import merge, read_merged, read_toml, resolve_scenario
+from .catalog import list_scenarios, merge, read_merged, read_toml, resolve_scenario, scenario_names  # noqa: F401 (the API offers them here too)
 from .controllers import CONTROLLERS, Gains
 from .disturbance import Constant, Disturbance, Sine, Spring
 from .errors import RobotError, ScenarioError, UserInputError
@@ -34,8 +35,16 @@ from .trajectories import DecayingSine, LuChaotic, PlanarCircle, QuinticSegments
 
 UNITS = {"rad": 1.0, "mrad": 1e3, "urad": 1e6, "deg": 180.0 / math.pi, "mdeg": 180e3 / math.pi}
 LENGTH_UNITS = {"m": 1.0, "mm": 1e3, "um": 1e6}
-UNIT_LABELS = {"rad": "rad", "mrad": "1e-3 rad", "urad": "1e-6 rad", "deg": "deg", "mdeg": "1e-3 deg",
-               "m": "m", "mm": "1e-3 m", "um": "1e-6 m"}
+UNIT_LABELS = {
+    "rad": "rad",
+    "mrad": "1e-3 rad",
+    "urad": "1e-6 rad",
+    "deg": "deg",
+    "mdeg": "1e-3 deg",
+    "m": "m",
+    "mm": "1e-3 m",
+    "um": "1e-6 m",
+}
 UNITS.update(LENGTH_UNITS)
 
 
@@ -79,9 +88,11 @@ class Scenario:
     divergence_error: float  # rad
     paper: dict = field(default_factory=dict)
     raw: dict = field(default_factory=dict)  # the merged, overridden TOML tables
-    output: "Output" = None  # the space errors are reported in
+    output: Output = None  # the space errors are reported in
     payload: float = 0.0  # kg at robot.payload_frame, in the plant only
-    integrator: str = "rk4-events"  # "rk4-events" (eventplant.py) or "moreau" (first order, plant.py)
+    integrator: str = (
+        "rk4-events"  # "rk4-events" (eventplant.py) or "moreau" (first order, plant.py)
+    )
     options: dict = field(default_factory=dict)  # control.options: a plug-in controller's options
 
     @property
@@ -183,8 +194,9 @@ class _Table:
         arr = _as_vector(value, self.n)
         if arr is None:
             raise self.fail(
-                key, f"must be a number or a list of {self.n} numbers (one per joint), "
-                f"got {_show(value)}"
+                key,
+                f"must be a number or a list of {self.n} numbers (one per joint), "
+                f"got {_show(value)}",
             )
         _check_range(self, key, arr, lo, hi, lo_open, value)
         return arr
@@ -208,8 +220,10 @@ def _as_vector(value: Any, n: int) -> np.ndarray | None:
         return value.astype(float)
     if isinstance(value, (int, float)):
         return np.full(n, float(value))
-    if isinstance(value, list) and len(value) == n and all(
-        isinstance(x, (int, float)) and not isinstance(x, bool) for x in value
+    if (
+        isinstance(value, list)
+        and len(value) == n
+        and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value)
     ):
         return np.array(value, dtype=float)
     return None
@@ -229,8 +243,11 @@ def _check_range(t: _Table, key, arr, lo, hi, lo_open, shown) -> None:
         raise t.fail(key, f"must be {bound}, got {_show(shown)}")
 
 
-def load_scenario(name_or_path: str | Path, overrides: dict[str, Any] | None = None,
-                  origin: dict[str, str] | None = None) -> Scenario:
+def load_scenario(
+    name_or_path: str | Path,
+    overrides: dict[str, Any] | None = None,
+    origin: dict[str, str] | None = None,
+) -> Scenario:
     """Load and validate a scenario by shipped name (``"sim-two"``) or TOML path.
 
     ``overrides`` are dotted keys (``{"control.gamma": 0.6, "run.seed": 3}``) applied on top
@@ -278,7 +295,9 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     try:
         robot = load_robot(urdf_ref, gravity=gravity, lock=lock)
     except RobotError as exc:
-        raise ScenarioError(f"{file}: robot.{'lock' if 'lock:' in str(exc) else 'urdf'}: {exc}") from None
+        raise ScenarioError(
+            f"{file}: robot.{'lock' if 'lock:' in str(exc) else 'urdf'}: {exc}"
+        ) from None
     n = robot.n
     rt.n = n
     armature = rt.vector("armature", 0.0, lo=0.0)
@@ -288,7 +307,9 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     payload_max = math.inf if payload_max is None else payload_max
     payload = rt.number("payload", 0.0, lo=0.0)
     if payload > payload_max:
-        raise rt.fail("payload", f"must be in [0, {payload_max:g}] kg (the robot's maximum), got {payload:g}")
+        raise rt.fail(
+            "payload", f"must be in [0, {payload_max:g}] kg (the robot's maximum), got {payload:g}"
+        )
     payload_frame = rt.string("payload_frame", "tool")
     rt.done()
     model_robot = robot  # geometry the report's forward kinematics uses
@@ -312,11 +333,16 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         lpf_cutoff=ct.optional_number("lpf_cutoff", lo=0.0, lo_open=True),
     )
     controllers = ct.get("controllers", ["hsia", "jin", "tsm"])
-    if not (isinstance(controllers, list) and controllers and all(isinstance(c, str) for c in controllers)):
+    if not (
+        isinstance(controllers, list)
+        and controllers
+        and all(isinstance(c, str) for c in controllers)
+    ):
         raise ct.fail("controllers", f"must be a non-empty list of names, got {_show(controllers)}")
     for c in controllers:
         if c not in CONTROLLERS:  # a plug-in: it must load (plugins.py)
             from .plugins import resolve
+
             try:
                 resolve(c)
             except UserInputError as exc:
@@ -327,7 +353,9 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     # options of plug-in controllers (plugins.py): handed to the plug-in by parameter name
     options = ct.get("options", {})
     if not isinstance(options, dict):
-        raise ct.fail("options", f"must be a table of a plug-in controller's options, got {_show(options)}")
+        raise ct.fail(
+            "options", f"must be a table of a plug-in controller's options, got {_show(options)}"
+        )
     ct.done()
 
     # plant
@@ -337,7 +365,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     # the fastest viscous mode; it is decided once friction and trajectory are known (below)
     step = pt.get("step", "auto" if integrator == "rk4-events" else period / 10.0)
     if step == "auto" and integrator != "rk4-events":
-        raise pt.fail("step", "\"auto\" is for integrator = \"rk4-events\"; give the moreau step in s")
+        raise pt.fail("step", '"auto" is for integrator = "rk4-events"; give the moreau step in s')
     if step != "auto":
         step = pt.number("step", lo=0.0, lo_open=True)
         ratio = period / step
@@ -350,7 +378,9 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     coulomb = _effort_vector(ft, "coulomb", robot.friction, robot, robot.friction, lo=0.0)
     static = _effort_vector(ft, "static", coulomb, robot, robot.friction, lo=0.0)
     if np.any(static < coulomb):
-        raise ft.fail("static", f"must be >= friction.coulomb (breakaway >= sliding), got {static.tolist()}")
+        raise ft.fail(
+            "static", f"must be >= friction.coulomb (breakaway >= sliding), got {static.tolist()}"
+        )
     friction = JointFriction(
         viscous=_effort_vector(ft, "viscous", robot.damping, robot, robot.damping, lo=0.0),
         coulomb=coulomb,
@@ -370,8 +400,11 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         if kind == "spring":
             terms.append(Spring(dt.vector("stiffness", lo=0.0), dt.vector("rest", 0.0)))
         elif kind == "sine":
-            terms.append(Sine(dt.vector("amplitude"), dt.number("frequency", lo=0.0),
-                              dt.number("phase", 0.0)))
+            terms.append(
+                Sine(
+                    dt.vector("amplitude"), dt.number("frequency", lo=0.0), dt.number("phase", 0.0)
+                )
+            )
         else:
             terms.append(Constant(dt.vector("value")))
         dt.done()
@@ -383,8 +416,11 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     counts = st.vector("counts_per_rev", 0.0, lo=0.0)
     gear = st.vector("gear_ratio", 1.0, lo=0.0, lo_open=True)
     st.done()
-    resolution = np.where(counts > 0, [encoder_resolution(c, g) if c > 0 else 0.0
-                                       for c, g in zip(counts, gear)], 0.0)
+    resolution = np.where(
+        counts > 0,
+        [encoder_resolution(c, g) if c > 0 else 0.0 for c, g in zip(counts, gear, strict=True)],
+        0.0,
+    )
     encoder = Encoder(resolution=resolution, noise=noise, noise_amplitude=amp)
 
     # actuator
@@ -396,7 +432,9 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         torque_limit = np.full(n, np.inf)
     else:
         if isinstance(lim, str):
-            raise at.fail("torque_limit", f"must be \"urdf\", \"none\" or {n} positive numbers, got {lim!r}")
+            raise at.fail(
+                "torque_limit", f'must be "urdf", "none" or {n} positive numbers, got {lim!r}'
+            )
         torque_limit = at.vector("torque_limit", lo=0.0, lo_open=True)
     at.done()
 
@@ -405,31 +443,47 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     kind = tt.string("kind", choices=["decaying_sine", "quintic", "circle", "lu", "moves"])
     traj_end = math.inf
     if kind == "decaying_sine":
-        trajectory = DecayingSine(amplitude=tt.vector("amplitude"), period=tt.number("period", lo=0.0, lo_open=True))
+        trajectory = DecayingSine(
+            amplitude=tt.vector("amplitude"), period=tt.number("period", lo=0.0, lo_open=True)
+        )
     elif kind == "quintic":
         trajectory, traj_end = _quintic(tt, n)
     elif kind == "moves":
         trajectory, traj_end = _moves(tt, model_robot, period)
     elif kind == "circle":
         if n != 2:
-            raise tt.fail("kind", f"a circle needs a 2-joint planar arm, {robot.name} has {n} joints")
+            raise tt.fail(
+                "kind", f"a circle needs a 2-joint planar arm, {robot.name} has {n} joints"
+            )
         tt.n = 2
         trajectory = PlanarCircle(
-            centre=tt.vector("centre"), radius=tt.number("radius", lo=0.0, lo_open=True),
+            centre=tt.vector("centre"),
+            radius=tt.number("radius", lo=0.0, lo_open=True),
             period=tt.number("period", lo=0.0, lo_open=True),
             links=tt.vector("link_lengths", lo=0.0, lo_open=True),
             elbow=float(tt.string("elbow", "up", choices=["up", "down"]) == "up") * 2.0 - 1.0,
-            phi0=tt.number("start_angle", 0.0))
+            phi0=tt.number("start_angle", 0.0),
+        )
         traj_end = trajectory.period
     else:
         lu_args = dict(
-            a=tt.number("a"), b=tt.number("b"), c=tt.number("c"),
-            x0=_fixed_vector(tt, "x0", 3), gain=tt.vector("gain"), q0=tt.vector("q0"),
+            a=tt.number("a"),
+            b=tt.number("b"),
+            c=tt.number("c"),
+            x0=_fixed_vector(tt, "x0", 3),
+            gain=tt.vector("gain"),
+            q0=tt.vector("q0"),
             time_scale=tt.number("time_scale", lo=0.0, lo_open=True),
-            blend=tt.number("blend", 0.0, lo=0.0))
+            blend=tt.number("blend", 0.0, lo=0.0),
+        )
         states = tt.get("states")
-        if not (isinstance(states, list) and len(states) == n and all(x in (1, 2, 3) for x in states)):
-            raise tt.fail("states", f"must list, per joint, which Lu state drives it (1, 2 or 3), got {_show(states)}")
+        if not (
+            isinstance(states, list) and len(states) == n and all(x in (1, 2, 3) for x in states)
+        ):
+            raise tt.fail(
+                "states",
+                f"must list, per joint, which Lu state drives it (1, 2 or 3), got {_show(states)}",
+            )
         lu_args["states"] = tuple(x - 1 for x in states)
     tt.done()
 
@@ -440,14 +494,23 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     _check_multiple(sut, "hold", hold, period)
 
     run = _Table(file, "run", top.get("run", {}), origin)
-    duration = run.number("duration", traj_end if math.isfinite(traj_end) else _MISSING, lo=0.0, lo_open=True)
+    duration = run.number(
+        "duration", traj_end if math.isfinite(traj_end) else _MISSING, lo=0.0, lo_open=True
+    )
     seed = run.integer("seed", 1, lo=0)
     run.done()
     _check_multiple(run, "duration", duration, period)
     if kind == "lu":
         trajectory = LuChaotic(**lu_args, t_end=duration)
-    _check_joint_limits(file, robot, trajectory, hold, duration, period,
-                        {k: v for k, v in origin.items() if k.startswith(("trajectory.", "run.", "startup."))})
+    _check_joint_limits(
+        file,
+        robot,
+        trajectory,
+        hold,
+        duration,
+        period,
+        {k: v for k, v in origin.items() if k.startswith(("trajectory.", "run.", "startup."))},
+    )
 
     rep = _Table(file, "report", top.get("report", {}), origin)
     space = rep.string("space", "joint", choices=["joint", "cartesian"])
@@ -457,12 +520,15 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
             raise rep.fail("frame", f"{robot.name} has no frame {frame!r}")
         axes = rep.get("axes", ["X", "Y"])
         if not (isinstance(axes, list) and axes and all(a in ("X", "Y", "Z") for a in axes)):
-            raise rep.fail("axes", f"must list world axes among \"X\", \"Y\", \"Z\", got {_show(axes)}")
+            raise rep.fail("axes", f'must list world axes among "X", "Y", "Z", got {_show(axes)}')
         output = Output(space, tuple(axes), frame, model_robot.model)
     else:
         output = Output(space, tuple(robot.joint_names))
-    unit = rep.string("unit", "rad" if space == "joint" else "mm",
-                      choices=list(UNITS) if space == "joint" else list(LENGTH_UNITS))
+    unit = rep.string(
+        "unit",
+        "rad" if space == "joint" else "mm",
+        choices=list(UNITS) if space == "joint" else list(LENGTH_UNITS),
+    )
     settle_time = rep.number("settle_time", 1.0, lo=0.0)
     divergence_error = rep.number("divergence_error", 1.0, lo=0.0, lo_open=True)
     rep.done()
@@ -474,17 +540,43 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         step = _rk4_step(pt, step, period, robot, friction, trajectory, duration)
 
     return Scenario(
-        name=name, description=description, path=path, robot=robot, friction=friction,
-        disturbance=Disturbance(tuple(terms)), encoder=encoder, torque_limit=torque_limit,
-        gains=gains, controllers=tuple(controllers), proposed=proposed, trajectory=trajectory,
-        duration=duration, plant_step=step, hold=hold, seed=seed, unit=unit,
-        settle_time=settle_time, divergence_error=divergence_error, paper=paper, raw=raw,
-        output=output, payload=payload, integrator=integrator, options=options,
+        name=name,
+        description=description,
+        path=path,
+        robot=robot,
+        friction=friction,
+        disturbance=Disturbance(tuple(terms)),
+        encoder=encoder,
+        torque_limit=torque_limit,
+        gains=gains,
+        controllers=tuple(controllers),
+        proposed=proposed,
+        trajectory=trajectory,
+        duration=duration,
+        plant_step=step,
+        hold=hold,
+        seed=seed,
+        unit=unit,
+        settle_time=settle_time,
+        divergence_error=divergence_error,
+        paper=paper,
+        raw=raw,
+        output=output,
+        payload=payload,
+        integrator=integrator,
+        options=options,
     )
 
 
-def _rk4_step(pt: _Table, step, period: float, robot: Robot, friction: JointFriction,
-              trajectory, duration: float) -> float:
+def _rk4_step(
+    pt: _Table,
+    step,
+    period: float,
+    robot: Robot,
+    friction: JointFriction,
+    trajectory,
+    duration: float,
+) -> float:
     """The RK4 plant step: "auto" gives period / k for the least k with h r <= AUTO_RATE, r the
     fastest viscous decay along the reference (eventplant.viscous_rate); a step given in s
     past RK4's stability limit h r <= RK4_LIMIT is refused (the run would blow up)."""
@@ -494,14 +586,20 @@ def _rk4_step(pt: _Table, step, period: float, robot: Robot, friction: JointFric
     if step == "auto":
         k = max(1, math.ceil(period * rate / AUTO_RATE - 1e-9))
         if k > MAX_SUBSTEPS:
-            raise pt.fail("step", f"\"auto\": the viscous friction of joint {robot.joint_names[joint]} "
-                          f"decays at {rate:.4g} 1/s, which needs more than {MAX_SUBSTEPS} RK4 steps "
-                          "per control period; use integrator = \"moreau\" (implicit friction)")
+            raise pt.fail(
+                "step",
+                f'"auto": the viscous friction of joint {robot.joint_names[joint]} '
+                f"decays at {rate:.4g} 1/s, which needs more than {MAX_SUBSTEPS} RK4 steps "
+                'per control period; use integrator = "moreau" (implicit friction)',
+            )
         return period / k
     if step * rate > RK4_LIMIT:
-        raise pt.fail("step", f"{step:g} s is past RK4's stability limit for the viscous friction of "
-                      f"joint {robot.joint_names[joint]} (it decays at {rate:.4g} 1/s: the step must be "
-                      f"below {RK4_LIMIT / rate:.3g} s); leave it out (\"auto\") or make it shorter")
+        raise pt.fail(
+            "step",
+            f"{step:g} s is past RK4's stability limit for the viscous friction of "
+            f"joint {robot.joint_names[joint]} (it decays at {rate:.4g} 1/s: the step must be "
+            f'below {RK4_LIMIT / rate:.3g} s); leave it out ("auto") or make it shorter',
+        )
     return step
 
 
@@ -514,17 +612,23 @@ def _use_tuned(ct: _Table, path: Path, name: str, robot: Robot, urdf: str) -> No
     wanted = [k for k in TUNED_KEYS if ct.table.get(k) == "tuned"]
     if not wanted:
         return
-    candidates = [path.parent / "gains" / f"{name}.toml", data_dir("scenarios") / "gains" / f"{name}.toml"]
+    candidates = [
+        path.parent / "gains" / f"{name}.toml",
+        data_dir("scenarios") / "gains" / f"{name}.toml",
+    ]
     table = next((read_toml(c) for c in candidates if c.is_file()), None)
     entry = (table or {}).get(robot.name)
     if not isinstance(entry, dict):
-        raise ct.fail(wanted[0], f"\"tuned\": no tuned gains for robot {robot.name!r} in "
-                      f"gains/{name}.toml: run `tdetsm tune {name} --robot {urdf}` and give "
-                      "its values, or write numbers here")
+        raise ct.fail(
+            wanted[0],
+            f'"tuned": no tuned gains for robot {robot.name!r} in '
+            f"gains/{name}.toml: run `tdetsm tune {name} --robot {urdf}` and give "
+            "its values, or write numbers here",
+        )
     tuned = dict(ct.table)
     for k in wanted:
         if k not in entry:
-            raise ct.fail(k, f"\"tuned\": gains/{name}.toml has no {k} for {robot.name!r}")
+            raise ct.fail(k, f'"tuned": gains/{name}.toml has no {k} for {robot.name!r}')
         tuned[k] = entry[k]
     ct.table = tuned
 
@@ -537,9 +641,17 @@ def _effort_vector(ft: _Table, key: str, default, robot, urdf=None, **limits) ->
     if isinstance(value, dict):
         ft.used.add(key)
         f = value.get("effort")
-        if set(value) != {"effort"} or isinstance(f, bool) or not isinstance(f, (int, float)) or f < 0:
-            raise ft.fail(key, f"must be a number, a list of {ft.n} numbers or {{ effort = F }} "
-                          f"with F >= 0, got {_show(value)}")
+        if (
+            set(value) != {"effort"}
+            or isinstance(f, bool)
+            or not isinstance(f, (int, float))
+            or f < 0
+        ):
+            raise ft.fail(
+                key,
+                f"must be a number, a list of {ft.n} numbers or {{ effort = F }} "
+                f"with F >= 0, got {_show(value)}",
+            )
         limit = robot.effort_limit
         if not np.all(np.isfinite(limit) & (limit > 0)):
             raise ft.fail(key, "{ effort = F } needs every joint's effort limit in the URDF")
@@ -558,8 +670,15 @@ def _fixed_vector(t: _Table, key: str, size: int) -> np.ndarray:
     return arr
 
 
-def _check_joint_limits(file, robot: Robot, trajectory, hold: float, duration: float, period: float,
-                        options: dict[str, str]) -> None:
+def _check_joint_limits(
+    file,
+    robot: Robot,
+    trajectory,
+    hold: float,
+    duration: float,
+    period: float,
+    options: dict[str, str],
+) -> None:
     """Refuse a trajectory that leaves the URDF's joint limits at any control instant; name
     the command-line options that shaped it, if any."""
     t = -hold + period * np.arange(int(round((hold + duration) / period)) + 1)
@@ -571,22 +690,29 @@ def _check_joint_limits(file, robot: Robot, trajectory, hold: float, duration: f
     if low.any() or high.any():
         k, j = np.argwhere(low | high)[0]
         raise ScenarioError(
-            f"{file}: trajectory: leaves the joint limits of {robot.name}: joint {robot.joint_names[j]} "
+            f"{file}: trajectory: leaves the joint limits of {robot.name}: "
+            f"joint {robot.joint_names[j]} "
             f"reaches {q[k, j]:.4g} rad at t = {t[k]:.3f} s (limits [{robot.lower[j]:.4g}, "
             f"{robot.upper[j]:.4g}] rad from the URDF)"
-            + (f" with {', '.join(sorted(set(options.values())))}" if options else ""))
+            + (f" with {', '.join(sorted(set(options.values())))}" if options else "")
+        )
 
 
 def _check_multiple(t: _Table, key: str, value: float, period: float) -> None:
     k = value / period
     if abs(k - round(k)) > 1e-9 * max(1.0, k):
-        raise t.fail(key, f"must be a whole number of control periods ({period:g} s), got {value:g}")
+        raise t.fail(
+            key, f"must be a whole number of control periods ({period:g} s), got {value:g}"
+        )
 
 
 def _quintic(tt: _Table, n: int) -> tuple[QuinticSegments, float]:
     times = tt.get("times")
-    if not (isinstance(times, list) and len(times) >= 2 and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in times)):
+    if not (
+        isinstance(times, list)
+        and len(times) >= 2
+        and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in times)
+    ):
         raise tt.fail("times", f"must be a list of at least 2 knot times (s), got {_show(times)}")
     times = np.array(times, dtype=float)
     if times[0] != 0.0 or np.any(np.diff(times) <= 0):
@@ -595,9 +721,16 @@ def _quintic(tt: _Table, n: int) -> tuple[QuinticSegments, float]:
     scale = math.pi / 180.0 if key == "positions_deg" else 1.0
     tt.used.update({"positions_deg", "positions"})
     rows = tt.get(key)
-    ok = isinstance(rows, list) and len(rows) == n and all(
-        isinstance(r, list) and len(r) == len(times)
-        and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in r) for r in rows)
+    ok = (
+        isinstance(rows, list)
+        and len(rows) == n
+        and all(
+            isinstance(r, list)
+            and len(r) == len(times)
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in r)
+            for r in rows
+        )
+    )
     if not ok:
         raise tt.fail(key, f"must be {n} lists (one per joint) of {len(times)} knot positions")
     positions = np.array(rows, dtype=float).T * scale  # (m, n)
@@ -642,11 +775,14 @@ def _moves(tt: _Table, robot: Robot, period: float) -> tuple[QuinticSegments, fl
     if rest > 0:
         times.append(up(rest))
         knots.append(points[0])
-    for a, b in zip(points[:-1], points[1:]):
+    for a, b in itertools.pairwise(points):
         dq = np.abs(b - a)
         m = np.maximum(inertia(a), inertia(b))
-        T = max(shortest, float(np.max(1.875 * dq / (speed * v_lim))),
-                float(np.max(np.sqrt(10.0 / math.sqrt(3.0) * dq * m / (accel * tau_lim)))))
+        T = max(
+            shortest,
+            float(np.max(1.875 * dq / (speed * v_lim))),
+            float(np.max(np.sqrt(10.0 / math.sqrt(3.0) * dq * m / (accel * tau_lim)))),
+        )
         times.append(times[-1] + up(T))
         knots.append(b)
         if rest > 0:
@@ -669,13 +805,19 @@ def _check_paper(pt: _Table, ncol: int) -> None:
     pay.done()
     order = pt.get("order", [])
     if not (isinstance(order, list) and all(c in CONTROLLERS for c in order)):
-        raise pt.fail("order", f"must list controller names, largest error first, got {_show(order)}")
+        raise pt.fail(
+            "order", f"must list controller names, largest error first, got {_show(order)}"
+        )
     rms = pt.get("rms", {})
     if not isinstance(rms, dict):
         raise pt.fail("rms", "must be a table: controller = [RMS per column]")
     for c, values in rms.items():
         if c not in CONTROLLERS:
             raise pt.fail("rms", f"unknown controller {c!r}")
-        if not (isinstance(values, list) and len(values) == ncol and all(isinstance(x, (int, float)) for x in values)):
+        if not (
+            isinstance(values, list)
+            and len(values) == ncol
+            and all(isinstance(x, (int, float)) for x in values)
+        ):
             raise pt.fail(f"rms.{c}", f"must be a list of {ncol} numbers (one per column)")
     pt.done()

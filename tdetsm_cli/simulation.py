@@ -22,7 +22,9 @@ these runs a case is decided in ``engines.py``.  The sensor noise of a run is dr
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -30,8 +32,8 @@ import pinocchio as pin
 from . import compiled, plugins
 from .controllers import TDEController, gains_for
 from .errors import PluginError, ScenarioError, SimulationDiverged
-from .friction import FrictionSolveError
 from .eventplant import EventPlant
+from .friction import FrictionSolveError
 from .plant import Plant
 from .scenarios import Scenario
 
@@ -78,7 +80,7 @@ class SimulationResult:
     hard: np.ndarray
     saturated: np.ndarray
     columns: tuple = ()
-    error: np.ndarray = None
+    error: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # in the output space
     payload: float = 0.0
     wall_time: float = 0.0
     timings: dict = field(default_factory=dict)
@@ -144,8 +146,14 @@ def control_instants(scenario: Scenario) -> np.ndarray:
     return -scenario.hold + L * np.arange(k_end + 1)
 
 
-def simulate(scenario: Scenario, controller="tsm", *, seed: int | None = None,
-             profile: bool = False, engine: str = "auto") -> SimulationResult:
+def simulate(
+    scenario: Scenario,
+    controller="tsm",
+    *,
+    seed: int | None = None,
+    profile: bool = False,
+    engine: str = "auto",
+) -> SimulationResult:
     """Run one scenario with one controller.
 
     ``controller`` is a name of the built-in family (``"tsm"``, ``"hsia"``, ...), a plug-in
@@ -168,6 +176,7 @@ def simulate(scenario: Scenario, controller="tsm", *, seed: int | None = None,
     scenario's ``report.divergence_error``, and ``PluginError`` when a plug-in fails.
     """
     from .engines import simulate_batch
+
     outcome = simulate_batch([(scenario, controller, seed)], 1, profile=profile, engine=engine)[0]
     if isinstance(outcome, Exception):
         raise outcome
@@ -179,9 +188,16 @@ class Prepared:
     checked before anything runs), the gains, time grid, reference and sensor noise, and the
     engine that will run it."""
 
-    def __init__(self, sc: Scenario, controller, seed: int | None, profile: bool = False,
-                 engine: str = "auto"):
+    def __init__(
+        self,
+        sc: Scenario,
+        controller,
+        seed: int | None,
+        profile: bool = False,
+        engine: str = "auto",
+    ):
         from . import engines
+
         self.start = time.perf_counter()
         self.sc, self.profile = sc, profile
         self.gains = self.instance = None
@@ -189,8 +205,9 @@ class Prepared:
             self.label = controller
             if plugins.is_builtin(controller):
                 if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
-                    raise ScenarioError(f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf "
-                                        "controller needs it")
+                    raise ScenarioError(
+                        f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it"
+                    )
                 self.gains = gains_for(controller, sc.gains)
             else:
                 self.instance = plugins.build(plugins.resolve(controller), sc)
@@ -206,7 +223,10 @@ class Prepared:
 
     def controller(self):
         """The controller object the Python driver steps."""
-        return self.instance if self.instance is not None else TDEController(self.gains)
+        if self.instance is not None:
+            return self.instance
+        assert self.gains is not None  # a built-in: Prepared resolved its gains
+        return TDEController(self.gains)
 
     def loop(self):
         """The loop the Python driver steps: the compiled one, or the Python reference."""
@@ -236,15 +256,26 @@ class Prepared:
             kind = compiled.STATUS[loop.status]
             tk = self.t[loop.fail_k]
             if kind == "torque" and self.spec is not None:
-                raise_plugin(self.spec, f"step returned a torque that is not finite at "
-                             f"t = {tk:.4f} s on joint {loop.fail_joint + 1}")
+                raise_plugin(
+                    self.spec,
+                    f"step returned a torque that is not finite at "
+                    f"t = {tk:.4f} s on joint {loop.fail_joint + 1}",
+                )
             return diverged(sc, kind, tk, loop.fail_joint, loop.fail_value)
         log = loop.log()
         saturated = log.pop("saturated")
         log.update(terms)
         timings = dict(loop.timings, controller=t_ctrl) if self.profile else {}
-        return make_result(sc, self.label, self.t, self.reference, log, saturated,
-                           time.perf_counter() - self.start, timings)
+        return make_result(
+            sc,
+            self.label,
+            self.t,
+            self.reference,
+            log,
+            saturated,
+            time.perf_counter() - self.start,
+            timings,
+        )
 
 
 def diverged(sc: Scenario, kind: str, tk: float, j: int, value: float) -> SimulationDiverged:
@@ -256,12 +287,18 @@ def diverged(sc: Scenario, kind: str, tk: float, j: int, value: float) -> Simula
     if kind == "error":
         return SimulationDiverged(
             f"{where}: tracking error {value:.3g} rad exceeds report.divergence_error = "
-            f"{sc.divergence_error:g} rad", t=tk, joint=j)
+            f"{sc.divergence_error:g} rad",
+            t=tk,
+            joint=j,
+        )
     if kind == "torque":
         return SimulationDiverged(f"{where}: the controller's torque is not finite", t=tk, joint=j)
     if kind == "friction":
-        return SimulationDiverged(f"stopped at t = {tk:.4f} s: the friction impulse found no "
-                                  "consistent stick/slip modes", t=tk, joint=None)
+        return SimulationDiverged(
+            f"stopped at t = {tk:.4f} s: the friction impulse found no consistent stick/slip modes",
+            t=tk,
+            joint=None,
+        )
     raise ValueError(f"unknown divergence kind {kind!r}")
 
 
@@ -291,10 +328,15 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
         kind, detail = got["failure"]
         if kind == "raised":
             _failed(spec, "step", t[k], detail)
-        what = (f"a torque of shape {detail}" if kind == "shape" else
-                f"a {detail}, not an array of numbers")
-        raise_plugin(spec, f"step returned {what} at t = {t[k]:.4f} s; expected ({n},), "
-                     "one torque per joint")
+        what = (
+            f"a torque of shape {detail}"
+            if kind == "shape"
+            else f"a {detail}, not an array of numbers"
+        )
+        raise_plugin(
+            spec or "built-in",
+            f"step returned {what} at t = {t[k]:.4f} s; expected ({n},), one torque per joint",
+        )
     for name, values in got["terms"].items():
         terms[name][:k] = values
     return terms, got["seconds"]
@@ -309,20 +351,21 @@ def periods(loop, ctrl, q_des, qd_des, qdd_des, y, tau_prev, profile: bool = Fal
     A plug-in's hot path: the terms are gathered flat and shaped once at the end."""
     n, k0 = loop.n, loop.k
     sense, actuate, step = loop.sense, loop.actuate, ctrl.step
-    flat = {name: [] for name in plugins.TERMS}
+    flat: dict[str, list] = {name: [] for name in plugins.TERMS}
     clock = time.perf_counter
-    seconds, failure = 0.0, None
+    seconds = 0.0
+    failure: tuple[str, Any] | None = None  # (kind, detail), as Loop.drive has it
     while True:
         k = loop.k
         c0 = clock() if profile else 0.0
         try:
             tau_cmd = step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
-        except Exception as exc:  # noqa: BLE001 - the controller's failure, named by drive
+        except Exception as exc:
             failure = ("raised", exc)
             break
         try:
             torque = np.asarray(tau_cmd, dtype=np.float64)
-        except Exception:  # noqa: BLE001
+        except Exception:
             failure = ("type", type(tau_cmd).__name__)
             break
         if torque.shape != (n,):
@@ -345,7 +388,7 @@ def periods(loop, ctrl, q_des, qd_des, qdd_des, y, tau_prev, profile: bool = Fal
     return {"periods": done, "terms": terms, "seconds": seconds, "failure": failure}
 
 
-def _numbers(value, n: int) -> list | None:
+def _numbers(value, n: int) -> Sequence[float] | None:
     """``value`` as n floats (a float64 vector, or a sequence of n items float() takes), or
     None: Loop.drive's rule for a logged term."""
     if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.ndim == 1:
@@ -354,7 +397,7 @@ def _numbers(value, n: int) -> list | None:
         return value  # the built-in controller's terms: the common case, taken as they are
     try:
         values = [float(v) for v in value]
-    except Exception:  # noqa: BLE001 - not numbers: not logged
+    except Exception:
         return None
     return values if len(values) == n else None
 
@@ -362,7 +405,7 @@ def _numbers(value, n: int) -> list | None:
 def _call(spec: str | None, stage: str, tk: float, method, *args):
     try:
         return method(*args)
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         _failed(spec, stage, tk, exc)
 
 
@@ -390,7 +433,9 @@ class PyLoop:
         self.plant.reset(np.array(sc.trajectory.start, dtype=float), np.zeros(n), t[0])
         self.plant.profile = profile
         self.nle_data = robot.model.createData()
-        self._log = {k: np.zeros((self.K, n)) for k in ("q", "qd", "y", "tau_cmd", "tau", "soft", "hard")}
+        self._log = {
+            k: np.zeros((self.K, n)) for k in ("q", "qd", "y", "tau_cmd", "tau", "soft", "hard")
+        }
         self._saturated = np.zeros((self.K, n), dtype=bool)
         self.times = {"sensor": 0.0, "plant": 0.0, "bookkeeping": 0.0}
         self._codes = {name: code for code, name in compiled.STATUS.items()}
@@ -437,7 +482,9 @@ class PyLoop:
         log["qd"][k] = self.v_k
         log["tau_cmd"][k] = tau_cmd
         log["tau"][k] = tau
-        log["soft"][k] = soft_terms(sc, sc.robot.model, self.nle_data, self.t[k], self.q_k, self.v_k)
+        log["soft"][k] = soft_terms(
+            sc, sc.robot.model, self.nle_data, self.t[k], self.q_k, self.v_k
+        )
         log["hard"][k] = period.dry
         self._saturated[k] = tau != tau_cmd
         self.k += 1
@@ -451,8 +498,8 @@ class PyLoop:
         return periods(self, ctrl, q_des, qd_des, qdd_des, y, tau_prev, profile)
 
     def log(self) -> dict:
-        out = {k: v[:self.K] for k, v in self._log.items()}
-        out["saturated"] = self._saturated[:self.K]
+        out = {k: v[: self.K] for k, v in self._log.items()}
+        out["saturated"] = self._saturated[: self.K]
         return out
 
     @property
@@ -460,8 +507,15 @@ class PyLoop:
         # the plant's share splits into the dynamics (disturbance, ABA, CRBA) and the friction
         # solve; what is left of it is the plant loop's own bookkeeping
         p = self.plant.timings
-        return {"sensor": self.times["sensor"], "dynamics": p["dynamics"], "friction": p["friction"],
-                "bookkeeping": self.times["bookkeeping"] + self.times["plant"] - p["dynamics"] - p["friction"]}
+        return {
+            "sensor": self.times["sensor"],
+            "dynamics": p["dynamics"],
+            "friction": p["friction"],
+            "bookkeeping": self.times["bookkeeping"]
+            + self.times["plant"]
+            - p["dynamics"]
+            - p["friction"],
+        }
 
 
 def soft_terms(sc: Scenario, model, data, tk: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -470,8 +524,9 @@ def soft_terms(sc: Scenario, model, data, tk: float, q: np.ndarray, v: np.ndarra
     return nle + sc.friction.viscous * v + sc.disturbance.torque(tk, q, v)
 
 
-def make_result(sc: Scenario, controller: str, t, reference, log: dict, saturated, wall: float,
-                timings: dict) -> SimulationResult:
+def make_result(
+    sc: Scenario, controller: str, t, reference, log: dict, saturated, wall: float, timings: dict
+) -> SimulationResult:
     """The result object of one run from its logged arrays."""
     q_des, qd_des, qdd_des = reference
     out = sc.output
@@ -480,10 +535,21 @@ def make_result(sc: Scenario, controller: str, t, reference, log: dict, saturate
     else:
         error = q_des - log["q"]
     return SimulationResult(
-        scenario=sc.name, controller=controller, joint_names=sc.robot.joint_names,
-        settle_time=sc.settle_time, t=t, q_des=q_des, qd_des=qd_des, qdd_des=qdd_des,
-        saturated=saturated, columns=out.columns, error=error, payload=sc.payload,
-        wall_time=wall, timings=timings, **log,
+        scenario=sc.name,
+        controller=controller,
+        joint_names=sc.robot.joint_names,
+        settle_time=sc.settle_time,
+        t=t,
+        q_des=q_des,
+        qd_des=qd_des,
+        qdd_des=qdd_des,
+        saturated=saturated,
+        columns=out.columns,
+        error=error,
+        payload=sc.payload,
+        wall_time=wall,
+        timings=timings,
+        **log,
     )
 
 
@@ -500,8 +566,9 @@ def frame_positions(output, q: np.ndarray) -> np.ndarray:
     return x
 
 
-def run_controllers(scenario: Scenario, controllers: list[str] | None = None, *,
-                    seed: int | None = None) -> dict[str, SimulationResult | SimulationDiverged]:
+def run_controllers(
+    scenario: Scenario, controllers: list[str] | None = None, *, seed: int | None = None
+) -> dict[str, SimulationResult | SimulationDiverged]:
     """Run several controllers on the same plant and noise; a divergence is kept, not raised."""
     outcomes: dict[str, SimulationResult | SimulationDiverged] = {}
     for name in controllers or scenario.controllers:

@@ -32,7 +32,8 @@ def _unit(space: str) -> str:
 
 
 def _metric_columns(batch: Batch) -> list[str]:
-    cols, joints = {}, {}
+    cols: dict[str, None] = {}
+    joints: dict[str, None] = {}
     for space, columns, joint_names in batch.outputs:
         for c in columns:
             cols.update({f"{kind}_{c}_{_unit(space)}": None for kind in ("rms", "max")})
@@ -41,8 +42,18 @@ def _metric_columns(batch: Batch) -> list[str]:
 
 
 def header(batch: Batch) -> list[str]:
-    return (["run_id", "scenario", "controller", "seed", *batch.params, "status", "reason",
-             "report_unit"] + _metric_columns(batch) + ["wall_s"])
+    return [
+        "run_id",
+        "scenario",
+        "controller",
+        "seed",
+        *batch.params,
+        "status",
+        "reason",
+        "report_unit",
+        *_metric_columns(batch),
+        "wall_s",
+    ]
 
 
 def _value(v) -> str:
@@ -56,8 +67,13 @@ def _value(v) -> str:
 def row(run: Run, sc, outcome, wall: float) -> dict:
     """The results row of a run's outcome (a SimulationResult, or the exception that stopped
     it) on its loaded scenario ``sc``."""
-    out = {"run_id": run.run_id, "scenario": run.scenario, "controller": run.controller,
-           "seed": str(run.seed), "wall_s": f"{wall:.4f}"}
+    out = {
+        "run_id": run.run_id,
+        "scenario": run.scenario,
+        "controller": run.controller,
+        "seed": str(run.seed),
+        "wall_s": f"{wall:.4f}",
+    }
     out.update({k: _value(v) for k, v in run.params.items()})
     if isinstance(outcome, SimulationDiverged):
         out.update(status="failed", reason=str(outcome))
@@ -98,7 +114,8 @@ class Results:
                 raise UserInputError(
                     f"--out {folder}: holds the results of another batch "
                     f"({old.get('batch_file', '?')}): use --fresh to start over (the old "
-                    f"results are kept as {RESULTS}.bak) or another --out")
+                    f"results are kept as {RESULTS}.bak) or another --out"
+                )
         self.folder.mkdir(parents=True, exist_ok=True)
         if fresh and self.path.exists():
             os.replace(self.path, self.folder / (RESULTS + ".bak"))
@@ -123,11 +140,12 @@ class Results:
             self._write_line(self.columns, mode="w")
             return
         if head != self.columns:
-            raise UserInputError(f"{self.path}: its columns are not this batch's: use --fresh "
-                                 "or another --out")
+            raise UserInputError(
+                f"{self.path}: its columns are not this batch's: use --fresh or another --out"
+            )
         for values in reader:
             if len(values) == len(head):
-                rec = dict(zip(head, values))
+                rec = dict(zip(head, values, strict=True))
                 self.done[rec["run_id"]] = rec
 
     def _write_line(self, values: list[str], mode: str = "a") -> None:
@@ -159,5 +177,5 @@ def read_results(folder: str | Path) -> tuple[list[str], list[dict]]:
     head = next(reader, None)
     if not head or head[0] != "run_id":
         raise UserInputError(f"{path}: not a tdetsm results file (no run_id column)")
-    rows = [dict(zip(head, v)) for v in reader if len(v) == len(head)]
+    rows = [dict(zip(head, v, strict=True)) for v in reader if len(v) == len(head)]
     return head, rows

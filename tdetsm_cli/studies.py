@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 
 from . import metrics
+from .engines import simulate_batch
 from .errors import SimulationDiverged, UserInputError
 from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
-from .engines import simulate_batch
-from .simulation import SimulationResult, simulate
+from .simulation import simulate
 
 SWEEP_PARAMS = {
     # option name: (scenario key, how a value becomes the override, unit)
@@ -35,15 +35,17 @@ def parse_values(text: str, option: str) -> list[float]:
                 raise ValueError
             start, stop, step = parts
             if not step > 0 or stop < start:
-                raise UserInputError(f"{option} {text}: a range is START:STOP:STEP with STEP > 0 "
-                                     "and STOP >= START")
+                raise UserInputError(
+                    f"{option} {text}: a range is START:STOP:STEP with STEP > 0 and STOP >= START"
+                )
             count = int(math.floor((stop - start) / step + 1e-9)) + 1
             values = [round(start + k * step, 12) for k in range(count)]
         else:
             values = [float(p) for p in text.split(",")]
     except ValueError:
-        raise UserInputError(f"{option} {text!r}: not a range START:STOP:STEP or a list "
-                             "of numbers like 0,0.2,0.4") from None
+        raise UserInputError(
+            f"{option} {text!r}: not a range START:STOP:STEP or a list of numbers like 0,0.2,0.4"
+        ) from None
     if not values or not all(math.isfinite(v) for v in values):
         raise UserInputError(f"{option} {text!r}: needs at least one finite value")
     if len(values) > 1000:
@@ -65,8 +67,9 @@ def run_tasks(tasks: list[tuple], workers: int | None = None) -> list:
     """
     workers = default_workers() if workers is None else workers
     workers = max(1, min(workers, len(tasks)))
-    cases = [(load_scenario(path, overrides), controller, None)
-             for path, overrides, controller in tasks]
+    cases = [
+        (load_scenario(path, overrides), controller, None) for path, overrides, controller in tasks
+    ]
     return simulate_batch(cases, threads=workers)
 
 
@@ -74,8 +77,9 @@ ENSEMBLE = 32  # realizations of a convergence ensemble
 DITHER = 1e-9  # rad: uniform sensor dither of the realizations of a noise-free scenario
 
 
-def realizations(scenario: str, controller: str, overrides: dict | None = None,
-                 count: int = ENSEMBLE) -> list[tuple]:
+def realizations(
+    scenario: str, controller: str, overrides: dict | None = None, count: int = ENSEMBLE
+) -> list[tuple]:
     """Tasks of ``count`` realizations of one run: seeds 1..count of the sensor noise, with a
     uniform dither of DITHER rad where the scenario has none (far below any encoder count,
     it only moves which samples sit at a count's edge)."""
@@ -87,8 +91,13 @@ def realizations(scenario: str, controller: str, overrides: dict | None = None,
     return [(path, dict(over, **{"run.seed": j}), controller) for j in range(1, count + 1)]
 
 
-def ensemble_rms(scenario: str, controller: str, overrides: dict | None = None,
-                 count: int = ENSEMBLE, workers: int | None = None) -> np.ndarray:
+def ensemble_rms(
+    scenario: str,
+    controller: str,
+    overrides: dict | None = None,
+    count: int = ENSEMBLE,
+    workers: int | None = None,
+) -> np.ndarray:
     """(count, columns) RMS figures, in the scenario's report unit, of the realizations."""
     sc = load_scenario(scenario, overrides)
     outcomes = run_tasks(realizations(scenario, controller, overrides, count), workers)
@@ -114,22 +123,35 @@ def _compare_tasks(scenario, overrides, origin, controllers, payload):
     return sc, keys, tasks
 
 
-def compare(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
-            controllers: list[str] | None = None, payload: float | None = None,
-            workers: int | None = None) -> dict:
+def compare(
+    scenario: str,
+    overrides: dict | None = None,
+    origin: dict | None = None,
+    *,
+    controllers: list[str] | None = None,
+    payload: float | None = None,
+    workers: int | None = None,
+) -> dict:
     """The comparison report of a scenario's controllers; with ``payload`` (kg), one more row:
     the proposed control with that payload in the plant and the gains unchanged (Table 5)."""
-    sc, outcomes = compare_outcomes(scenario, overrides, origin, controllers=controllers,
-                                    payload=payload, workers=workers)
+    sc, outcomes = compare_outcomes(
+        scenario, overrides, origin, controllers=controllers, payload=payload, workers=workers
+    )
     return metrics.report(sc, outcomes)
 
 
-def compare_outcomes(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
-                     controllers: list[str] | None = None, payload: float | None = None,
-                     workers: int | None = None) -> tuple[Scenario, dict]:
+def compare_outcomes(
+    scenario: str,
+    overrides: dict | None = None,
+    origin: dict | None = None,
+    *,
+    controllers: list[str] | None = None,
+    payload: float | None = None,
+    workers: int | None = None,
+) -> tuple[Scenario, dict]:
     """The scenario and the runs of its comparison: {row key: result or divergence}."""
     sc, keys, tasks = _compare_tasks(scenario, overrides, origin, controllers, payload)
-    return sc, dict(zip(keys, run_tasks(tasks, workers)))
+    return sc, dict(zip(keys, run_tasks(tasks, workers), strict=True))
 
 
 def _sweep_tasks(scenario, param, values, overrides, origin, controller):
@@ -151,10 +173,13 @@ def _sweep_tasks(scenario, param, values, overrides, origin, controller):
     return base, tasks
 
 
-def _sweep_report(base: Scenario, param: str, values: list[float], controller: str,
-                  outcomes: list) -> dict:
+def _sweep_report(
+    base: Scenario, param: str, values: list[float], controller: str, outcomes: list
+) -> dict:
     k = UNITS[base.unit]
-    rms, maxes, status = [], [], []
+    rms: list[Any] = []  # per value: a list of floats, or None where the run failed
+    maxes: list[Any] = []
+    status: list[str] = []
     for r in outcomes:
         if isinstance(r, Exception):  # diverged, or a plug-in failed in its run
             rms.append(None)
@@ -169,15 +194,23 @@ def _sweep_report(base: Scenario, param: str, values: list[float], controller: s
     best = [min(ok, key=lambda i: rms[i][j]) if ok else None for j in range(ncol)]
     if ok:
         mins = [min(rms[i][j] for i in ok) for j in range(ncol)]
-        best_overall = min(ok, key=lambda i: np.mean([rms[i][j] / mins[j] if mins[j] else 0.0
-                                                      for j in range(ncol)]))
+        best_overall = min(
+            ok,
+            key=lambda i: np.mean([rms[i][j] / mins[j] if mins[j] else 0.0 for j in range(ncol)]),
+        )
     else:
         best_overall = None
     out = {
-        "scenario": base.name, "param": param, "unit": UNIT_LABELS[base.unit],
-        "param_unit": SWEEP_PARAMS[param][2], "controller": controller,
+        "scenario": base.name,
+        "param": param,
+        "unit": UNIT_LABELS[base.unit],
+        "param_unit": SWEEP_PARAMS[param][2],
+        "controller": controller,
         "columns": list(base.output.columns),
-        "values": list(values), "rms": rms, "max": maxes, "status": status,
+        "values": list(values),
+        "rms": rms,
+        "max": maxes,
+        "status": status,
         "best": [None if b is None else values[b] for b in best],
         "best_overall": None if best_overall is None else values[best_overall],
         "error": metrics.ERROR_DEFINITION[base.output.space],
@@ -187,8 +220,16 @@ def _sweep_report(base: Scenario, param: str, values: list[float], controller: s
     return out
 
 
-def sweep(scenario: str, param: str, values: list[float], overrides: dict | None = None,
-          origin: dict | None = None, *, controller: str = "tsm", workers: int | None = None) -> dict:
+def sweep(
+    scenario: str,
+    param: str,
+    values: list[float],
+    overrides: dict | None = None,
+    origin: dict | None = None,
+    *,
+    controller: str = "tsm",
+    workers: int | None = None,
+) -> dict:
     """One run per value of ``param`` (``gamma``, ``beta`` or ``m-bar`` as a scale of M_bar).
 
     Every value is validated (its scenario loaded) before the first run.  gamma = 0 is the
@@ -199,8 +240,9 @@ def sweep(scenario: str, param: str, values: list[float], overrides: dict | None
     return _sweep_report(base, param, values, controller, run_tasks(tasks, workers))
 
 
-def calibrate(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
-              max_evals: int = 40) -> dict:
+def calibrate(
+    scenario: str, overrides: dict | None = None, origin: dict | None = None, *, max_evals: int = 40
+) -> dict:
     """Fit the joints' Coulomb levels so that Hsia's control matches the paper's Hsia row.
 
     Hsia's law (31) has no correcting term, so its error is the plainest measure of the
@@ -219,14 +261,18 @@ def calibrate(scenario: str, overrides: dict | None = None, origin: dict | None 
     target = np.array(target, dtype=float)
     fc0 = sc.friction.coulomb
     if np.any(fc0 <= 0):
-        raise UserInputError(f"{sc.path}: friction.coulomb: must be > 0 on every joint to be fitted")
+        raise UserInputError(
+            f"{sc.path}: friction.coulomb: must be > 0 on every joint to be fitted"
+        )
     ratio = sc.friction.static / fc0
     k = UNITS[sc.unit]
     history = []
 
     def with_friction(fc):
-        over = dict(overrides or {}, **{"friction.coulomb": fc.tolist(),
-                                        "friction.static": (fc * ratio).tolist()})
+        over = dict(
+            overrides or {},
+            **{"friction.coulomb": fc.tolist(), "friction.static": (fc * ratio).tolist()},
+        )
         return load_scenario(scenario, over, origin)
 
     def residual(x):
@@ -238,16 +284,31 @@ def calibrate(scenario: str, overrides: dict | None = None, origin: dict | None 
         history.append((fc.tolist(), rms.tolist()))
         return np.log(rms / target)
 
-    fit = least_squares(residual, np.log(fc0), diff_step=0.03, xtol=1e-4, ftol=1e-4,
-                        max_nfev=max_evals, bounds=(np.log(fc0) - 5.0, np.log(fc0) + 5.0))
+    fit = least_squares(
+        residual,
+        np.log(fc0),
+        diff_step=0.03,
+        xtol=1e-4,
+        ftol=1e-4,
+        max_nfev=max_evals,
+        bounds=(np.log(fc0) - 5.0, np.log(fc0) + 5.0),
+    )
     fc = np.exp(fit.x)
-    rep = compare(scenario, dict(overrides or {}, **{"friction.coulomb": fc.tolist(),
-                                                    "friction.static": (fc * ratio).tolist()}), origin)
+    rep = compare(
+        scenario,
+        dict(
+            overrides or {},
+            **{"friction.coulomb": fc.tolist(), "friction.static": (fc * ratio).tolist()},
+        ),
+        origin,
+    )
     rep["fit"] = {
         "fitted": "friction.coulomb (friction.static = coulomb x its ratio in the file)",
         "to": "the paper's Hsia row (paper.rms.hsia)",
-        "coulomb": fc.tolist(), "static": (fc * ratio).tolist(),
-        "start": fc0.tolist(), "evaluations": len(history),
+        "coulomb": fc.tolist(),
+        "static": (fc * ratio).tolist(),
+        "start": fc0.tolist(),
+        "evaluations": len(history),
         "hsia_residual_percent": (100.0 * (np.exp(fit.fun) - 1.0)).tolist(),
         "converged": bool(fit.success),
     }
@@ -281,9 +342,9 @@ def reproduce(gammas: list[float] | None = None, workers: int | None = None) -> 
     tables, sweeps = [], []
     i = 0
     for kind, title, sc, keys, count in jobs:
-        chunk, i = outcomes[i:i + count], i + count
+        chunk, i = outcomes[i : i + count], i + count
         if kind == "table":
-            rep = metrics.report(sc, dict(zip(keys, chunk)))
+            rep = metrics.report(sc, dict(zip(keys, chunk, strict=True)))
             rep["title"] = title
             tables.append(rep)
         else:

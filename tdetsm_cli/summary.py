@@ -15,6 +15,7 @@ from .errors import UserInputError
 from .scenarios import UNIT_LABELS, UNITS
 from .store import read_results
 
+
 def parameters(head: list[str]) -> list[str]:
     """The batch parameter columns of a results header."""
     end = head.index("status")
@@ -27,8 +28,10 @@ def summarize(folder, by: list[str] | None = None) -> dict:
     by = params if by is None else list(by)
     bad = [b for b in by if b not in params and b != "seed"]
     if bad:
-        raise UserInputError(f"--by {bad[0]}: not a parameter of {folder}; one of "
-                             f"{', '.join(params + ['seed']) or 'seed'}")
+        raise UserInputError(
+            f"--by {bad[0]}: not a parameter of {folder}; one of "
+            f"{', '.join([*params, 'seed']) or 'seed'}"
+        )
     metrics = [c for c in head if c.startswith("rms_")]
     groups: dict[tuple, dict] = {}
     for r in rows:
@@ -41,7 +44,7 @@ def summarize(folder, by: list[str] | None = None) -> dict:
     out = []
     for key, g in groups.items():
         rec = {"scenario": key[0], "controller": key[1]}
-        rec.update({b: _parse(v) for b, v in zip(by, key[2:])})
+        rec.update({b: _parse(v) for b, v in zip(by, key[2:], strict=True)})
         rec["runs"] = len(g["rows"])
         rec["failed"] = g["failed"]
         units = {r["report_unit"] for r in g["rows"]}
@@ -58,8 +61,13 @@ def summarize(folder, by: list[str] | None = None) -> dict:
             stats[_column(m)] = {"mean": statistics.fmean(vals), "std": sd}
         rec["rms"] = stats
         out.append(rec)
-    return {"folder": str(folder), "group_by": ["scenario", "controller", *by],
-            "parameters": params, "runs": len(rows), "groups": out}
+    return {
+        "folder": str(folder),
+        "group_by": ["scenario", "controller", *by],
+        "parameters": params,
+        "runs": len(rows),
+        "groups": out,
+    }
 
 
 def columns_and_unit(rep: dict) -> tuple[list[str], str | None]:
@@ -72,7 +80,7 @@ def columns_and_unit(rep: dict) -> tuple[list[str], str | None]:
 
 def _column(metric: str) -> str:
     """rms_q1_rad -> q1."""
-    return metric[len("rms_"):].rsplit("_", 1)[0]
+    return metric[len("rms_") :].rsplit("_", 1)[0]
 
 
 def _parse(v: str):

@@ -7,7 +7,8 @@ initial point at rest; after its last knot a quintic trajectory holds its last p
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +108,9 @@ class PlanarCircle:
         r = self.radius
         x = self.centre[None, :] + r * np.stack([c, si], axis=1)
         xd = r * w[:, None] * np.stack([-si, c], axis=1)
-        xdd = r * alpha[:, None] * np.stack([-si, c], axis=1) - r * (w * w)[:, None] * np.stack([c, si], axis=1)
+        xdd = r * alpha[:, None] * np.stack([-si, c], axis=1) - r * (w * w)[:, None] * np.stack(
+            [c, si], axis=1
+        )
         return x, xd, xdd
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -124,13 +127,17 @@ class PlanarCircle:
         det = j11 * j22 - j12 * j21
 
         def solve(b):
-            return np.stack([(j22 * b[:, 0] - j12 * b[:, 1]) / det,
-                             (-j21 * b[:, 0] + j11 * b[:, 1]) / det], axis=1)
+            return np.stack(
+                [(j22 * b[:, 0] - j12 * b[:, 1]) / det, (-j21 * b[:, 0] + j11 * b[:, 1]) / det],
+                axis=1,
+            )
 
         qd = solve(xd)
         w1, w12 = qd[:, 0], qd[:, 0] + qd[:, 1]
-        jdot_qd = np.stack([-l1 * c1 * w1 * w1 - l2 * c12 * w12 * w12,
-                            -l1 * s1 * w1 * w1 - l2 * s12 * w12 * w12], axis=1)
+        jdot_qd = np.stack(
+            [-l1 * c1 * w1 * w1 - l2 * c12 * w12 * w12, -l1 * s1 * w1 * w1 - l2 * s12 * w12 * w12],
+            axis=1,
+        )
         qdd = solve(xdd - jdot_qd)
         return np.stack([q1, q2], axis=1), qd, qdd
 
@@ -166,9 +173,18 @@ class LuChaotic:
     def __post_init__(self):
         from scipy.integrate import solve_ivp
 
-        sol = solve_ivp(self._f, (0.0, self.time_scale * self.t_end), self.x0, method="DOP853",
-                        rtol=1e-12, atol=1e-12, dense_output=True)
+        sol = solve_ivp(
+            self._f,
+            (0.0, self.time_scale * self.t_end),
+            self.x0,
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-12,
+            dense_output=True,
+        )
         object.__setattr__(self, "_sol", sol.sol)
+
+    _sol: Any = field(init=False, repr=False, compare=False)  # the dense solution of (28)
 
     def _f(self, tau, x):
         x1, x2, x3 = x
@@ -182,9 +198,14 @@ class LuChaotic:
         f = np.stack([self.a * (x2 - x1), -x1 * x3 + self.c * x2, x1 * x2 - self.b * x3], axis=1)
         f1, f2, f3 = f[:, 0], f[:, 1], f[:, 2]
         # (df/dx) f with df/dx = [[-a, a, 0], [-x3, c, -x1], [x2, x1, -b]]
-        g = np.stack([-self.a * f1 + self.a * f2,
-                      -x3 * f1 + self.c * f2 - x1 * f3,
-                      x2 * f1 + x1 * f2 - self.b * f3], axis=1)
+        g = np.stack(
+            [
+                -self.a * f1 + self.a * f2,
+                -x3 * f1 + self.c * f2 - x1 * f3,
+                x2 * f1 + x1 * f2 - self.b * f3,
+            ],
+            axis=1,
+        )
         return x, f, g
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -24,8 +24,8 @@ the TDE adds M_bar r / L^2 per count; when M_bar passes the joint's stability li
 jumps at the sampling rate by tens of per cent of the limit (UR5, wrist 3: 0.01 % at
 M_bar = 0.016, 3.5 % at 0.032).  Tuning runs use the whole trajectory (the inertia, hence the
 largest stable M_bar, changes with the pose) with the divergence stop lifted (a slow loop at a
-small M_bar must not end the search).  Only the torque, the errors of the measured runs and the actuators' effort limits
-are used: no inertia, no model.
+small M_bar must not end the search).  Only the torque, the errors of the measured runs and
+the actuators' effort limits are used: no inertia, no model.
 """
 
 from __future__ import annotations
@@ -67,21 +67,37 @@ def _worst(out, limit: np.ndarray, frozen: np.ndarray) -> int:
     return int(np.argmax(np.where(frozen, -np.inf, _noise(out, limit))))
 
 
-def tune(scenario: str, overrides: dict | None = None, origin: dict | None = None, *,
-         wn: float = 10.0, zeta: float = 1.0, threads: int = 2) -> dict:
+def tune(
+    scenario: str,
+    overrides: dict | None = None,
+    origin: dict | None = None,
+    *,
+    wn: float = 10.0,
+    zeta: float = 1.0,
+    threads: int = 2,
+) -> dict:
     """Gains for a scenario by the guideline (module docstring); plain dicts, SI units."""
     if not (wn > 0 and zeta > 0):
         raise UserInputError(f"--wn {wn:g} --zeta {zeta:g}: both must be > 0")
     over = dict(overrides or {})
     # the gains under test replace the scenario's (which may be "tuned": this robot's old ones)
-    over.update({"control.k_p": wn * wn, "control.k_d": 2.0 * zeta * wn,
-                 "control.m_bar": M_START, "control.beta": 0.0, "control.gamma": 1.0})
+    over.update(
+        {
+            "control.k_p": wn * wn,
+            "control.k_d": 2.0 * zeta * wn,
+            "control.m_bar": M_START,
+            "control.beta": 0.0,
+            "control.gamma": 1.0,
+        }
+    )
     base = load_scenario(scenario, over, origin)
     n = base.n
     limit = np.where(np.isfinite(base.torque_limit), base.torque_limit, base.robot.effort_limit)
     if not np.all(np.isfinite(limit) & (limit > 0)):
-        raise UserInputError(f"{base.path}: tuning needs every joint's effort or torque limit "
-                             "(it measures noise against it)")
+        raise UserInputError(
+            f"{base.path}: tuning needs every joint's effort or torque limit "
+            "(it measures noise against it)"
+        )
     searching = dict(over, **{"report.divergence_error": 1e6})  # no divergence stop
 
     def runs(m_bars, controller="hsia", extras=({},), full=False):
@@ -98,17 +114,23 @@ def tune(scenario: str, overrides: dict | None = None, origin: dict | None = Non
     # one-joint probes to find which joint a failed trial is due to
     m_bar = np.full(n, M_START)
     frozen = np.zeros(n, dtype=bool)
-    floor, cap = M_START / 2.0 ** HALVINGS, M_START * 2.0 ** DOUBLINGS
+    floor, cap = M_START / 2.0**HALVINGS, M_START * 2.0**DOUBLINGS
     steps = []
 
     def trial(m_bars, stage):
         outs = runs(m_bars)
         quiet = []
-        for m, out in zip(m_bars, outs):
+        for m, out in zip(m_bars, outs, strict=True):
             noise = _noise(out, limit)
             q = not isinstance(out, SimulationDiverged) and not np.any(noise > NOISY)
-            steps.append({"stage": stage, "m_bar": [float(x) for x in m],
-                          "noise": noise.tolist(), "quiet": q})
+            steps.append(
+                {
+                    "stage": stage,
+                    "m_bar": [float(x) for x in m],
+                    "noise": noise.tolist(),
+                    "quiet": q,
+                }
+            )
             quiet.append(q)
         return outs, quiet
 
@@ -137,9 +159,12 @@ def tune(scenario: str, overrides: dict | None = None, origin: dict | None = Non
         rising = [j for j in range(n) if not frozen[j]]
         bad = rising
         if len(rising) > 1:  # probes: each rising joint doubled alone
-            _, quiet = trial([np.where(np.arange(n) == j, 2.0 * m_bar, m_bar) for j in rising],
-                             "probe")
-            bad = [j for j, q in zip(rising, quiet) if not q] or [_worst(out, limit, frozen)]
+            _, quiet = trial(
+                [np.where(np.arange(n) == j, 2.0 * m_bar, m_bar) for j in rising], "probe"
+            )
+            bad = [j for j, q in zip(rising, quiet, strict=True) if not q] or [
+                _worst(out, limit, frozen)
+            ]
         frozen[bad] = True
     # 4. beta and gamma: the proposed control on the whole trajectory
     (hsia,) = runs([m_bar], full=True)
@@ -147,9 +172,11 @@ def tune(scenario: str, overrides: dict | None = None, origin: dict | None = Non
         raise UserInputError(f"{base.path}: Hsia's law diverges at the tuned M_bar: {hsia}")
     ref = hsia.rms()
     grid = [(g, b) for g in GAMMAS for b in BETAS]
-    outs = runs([m_bar], "tsm", [{"control.gamma": g, "control.beta": b} for g, b in grid], full=True)
+    outs = runs(
+        [m_bar], "tsm", [{"control.gamma": g, "control.beta": b} for g, b in grid], full=True
+    )
     scores = []
-    for (g, b), out in zip(grid, outs):
+    for (_g, _b), out in zip(grid, outs, strict=True):
         if isinstance(out, SimulationDiverged) or np.any(jitter(out) / limit > NOISY):
             scores.append(math.inf)
         else:
@@ -162,32 +189,54 @@ def tune(scenario: str, overrides: dict | None = None, origin: dict | None = Non
     else:  # no pair of the grid is quiet, converging and better than no TSM term at all
         gamma, beta, tsm = 1.0, 0.0, hsia
     return {
-        "scenario": base.name, "robot": base.robot.name, "joints": list(base.robot.joint_names),
-        "wn": wn, "zeta": zeta, "k_p": wn * wn, "k_d": 2.0 * zeta * wn,
-        "m_bar": m_bar.tolist(), "beta": beta, "gamma": gamma, "period": base.gains.period,
+        "scenario": base.name,
+        "robot": base.robot.name,
+        "joints": list(base.robot.joint_names),
+        "wn": wn,
+        "zeta": zeta,
+        "k_p": wn * wn,
+        "k_d": 2.0 * zeta * wn,
+        "m_bar": m_bar.tolist(),
+        "beta": beta,
+        "gamma": gamma,
+        "period": base.gains.period,
         "tsm_helped": helped,
-        "noisy_fraction": NOISY, "m_bar_steps": steps,
-        "grid": [{"gamma": g, "beta": b, "score": s} for (g, b), s in zip(grid, scores)],
-        "rms_hsia": ref.tolist(), "rms_tsm": tsm.rms().tolist(), "unit": "rad" if
-        base.output.space == "joint" else "m", "columns": list(base.output.columns),
-        "scenario_file": str(base.path), "overrides": dict(overrides or {}),
+        "noisy_fraction": NOISY,
+        "m_bar_steps": steps,
+        "grid": [
+            {"gamma": g, "beta": b, "score": s} for (g, b), s in zip(grid, scores, strict=True)
+        ],
+        "rms_hsia": ref.tolist(),
+        "rms_tsm": tsm.rms().tolist(),
+        "unit": "rad" if base.output.space == "joint" else "m",
+        "columns": list(base.output.columns),
+        "scenario_file": str(base.path),
+        "overrides": dict(overrides or {}),
     }
 
 
 def toml_snippet(rep: dict) -> str:
     """The tuned gains as a [control] table a scenario can paste."""
     m = ", ".join(f"{x:.6g}" for x in rep["m_bar"])
-    return (f"[control]  # tdetsm tune: wn = {rep['wn']:g}, zeta = {rep['zeta']:g}\n"
-            f"m_bar = [{m}]\nk_p = {rep['k_p']:.6g}\nk_d = {rep['k_d']:.6g}\n"
-            f"beta = {rep['beta']:g}\ngamma = {rep['gamma']:g}\n")
+    return (
+        f"[control]  # tdetsm tune: wn = {rep['wn']:g}, zeta = {rep['zeta']:g}\n"
+        f"m_bar = [{m}]\nk_p = {rep['k_p']:.6g}\nk_d = {rep['k_d']:.6g}\n"
+        f"beta = {rep['beta']:g}\ngamma = {rep['gamma']:g}\n"
+    )
 
 
 def scenario_text(rep: dict) -> str:
     """A scenario file: the tuned one, extended with the tuned gains."""
-    lines = [f"# Made by `tdetsm tune`: the scenario {rep['scenario_file']}",
-             f"# with the gains of the guideline (Section 4.4) for {rep['robot']}.",
-             f'extends = "{rep["scenario_file"]}"', f'name = "{rep["scenario"]}-{rep["robot"]}-tuned"', ""]
-    robot_over = {k.split(".", 1)[1]: v for k, v in rep["overrides"].items() if k.startswith("robot.")}
+    lines = [
+        f"# Made by `tdetsm tune`: the scenario {rep['scenario_file']}",
+        f"# with the gains of the guideline (Section 4.4) for {rep['robot']}.",
+        f'extends = "{rep["scenario_file"]}"',
+        f'name = "{rep["scenario"]}-{rep["robot"]}-tuned"',
+        "",
+    ]
+    robot_over = {
+        k.split(".", 1)[1]: v for k, v in rep["overrides"].items() if k.startswith("robot.")
+    }
     if robot_over:
         lines.append("[robot]")
         for k, v in robot_over.items():
@@ -205,6 +254,3 @@ def _toml_value(v) -> str:
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     return repr(v)
-
-
-

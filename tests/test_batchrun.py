@@ -10,12 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cli import ENV, tdetsm
 
 from tdetsm_cli.batchfile import load_batch
 from tdetsm_cli.errors import UserInputError
 from tdetsm_cli.summary import summarize
-
-from test_cli import ENV, tdetsm
 
 ISSUE_EXAMPLE = """
 [batch]
@@ -55,8 +54,9 @@ def rows_of(folder):
 
 
 def strip_wall(rows):
-    return sorted(({k: v for k, v in r.items() if k != "wall_s"} for r in rows),
-                  key=lambda r: r["run_id"])
+    return sorted(
+        ({k: v for k, v in r.items() if k != "wall_s"} for r in rows), key=lambda r: r["run_id"]
+    )
 
 
 def test_the_issue_example_is_54_runs(tmp_path):
@@ -73,17 +73,29 @@ def test_the_issue_example_is_54_runs(tmp_path):
     assert "54 runs = 1 scenario(s) x 3 controller(s) x 6 parameter point(s) x 3 seed(s)" in text
 
 
-@pytest.mark.parametrize("text,needle", [
-    ("[batch]\nscenario = 'puma'\ncolour = 'red'\n", "batch.colour: unknown key"),
-    ("[batch]\nscenario = 'puma'\nseeds = 'many'\n", "batch.seeds: must be"),
-    ("[batch]\nscenario = 'puma'\n[batch.grid]\ngamma = []\n", "batch.grid.gamma: must be a non-empty list"),
-    ("[batch]\nscenario = 'no-such-scenario'\n", "batch.scenario"),
-    ("[batch]\nscenario = 'puma'\ncontrollers = ['pid']\n", "unknown controller 'pid'"),
-    ("[batch]\nscenario = 'puma'\n[batch.grid]\ngamma = [0.4, 2.0]\n", "control.gamma"),
-    ("[batch]\nscenario = 'puma'\n[batch.random]\npayload = { triangular = [0, 1] }\n", "batch.random.payload"),
-    ("[batch]\nscenario = 'puma'\n[batch.grid]\nwhatever = [1]\n", "batch.grid.whatever: not a scenario key"),
-    ("[batch\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        ("[batch]\nscenario = 'puma'\ncolour = 'red'\n", "batch.colour: unknown key"),
+        ("[batch]\nscenario = 'puma'\nseeds = 'many'\n", "batch.seeds: must be"),
+        (
+            "[batch]\nscenario = 'puma'\n[batch.grid]\ngamma = []\n",
+            "batch.grid.gamma: must be a non-empty list",
+        ),
+        ("[batch]\nscenario = 'no-such-scenario'\n", "batch.scenario"),
+        ("[batch]\nscenario = 'puma'\ncontrollers = ['pid']\n", "unknown controller 'pid'"),
+        ("[batch]\nscenario = 'puma'\n[batch.grid]\ngamma = [0.4, 2.0]\n", "control.gamma"),
+        (
+            "[batch]\nscenario = 'puma'\n[batch.random]\npayload = { triangular = [0, 1] }\n",
+            "batch.random.payload",
+        ),
+        (
+            "[batch]\nscenario = 'puma'\n[batch.grid]\nwhatever = [1]\n",
+            "batch.grid.whatever: not a scenario key",
+        ),
+        ("[batch\n", "not valid TOML"),
+    ],
+)
 def test_bad_batch_files_are_refused_with_file_and_key(tmp_path, text, needle):
     path = write(tmp_path, text)
     with pytest.raises(UserInputError, match=needle.replace("(", r"\(").replace("[", r"\[")):
@@ -134,24 +146,39 @@ def test_batch_writes_rows_and_a_rerun_skips_them(tmp_path):
     again = tdetsm("batch", str(path), "--out", str(tmp_path / "res"), "--json", cwd=tmp_path)
     assert json.loads(again.stdout)["ran"] == 0 and rows_of(tmp_path / "res") == rows
     # the summary's mean is the mean of the rows
-    g = next(g for g in summarize(tmp_path / "res")["groups"]
-             if g["controller"] == "tsm" and g["gamma"] == 0.6)
-    vals = [float(r["rms_q1_rad"]) * 1e3 * 180 / np.pi for r in rows
-            if r["controller"] == "tsm" and r["gamma"] == "0.6"]
+    g = next(
+        g
+        for g in summarize(tmp_path / "res")["groups"]
+        if g["controller"] == "tsm" and g["gamma"] == 0.6
+    )
+    vals = [
+        float(r["rms_q1_rad"]) * 1e3 * 180 / np.pi
+        for r in rows
+        if r["controller"] == "tsm" and r["gamma"] == "0.6"
+    ]
     assert g["rms"]["q1"]["mean"] == pytest.approx(np.mean(vals), rel=1e-12)
     assert g["runs"] == 2 and g["rms"]["q1"]["std"] > 0  # sim-two's noise differs by seed
 
 
 def test_summarize_by_a_parameter_as_csv_and_json(tmp_path):
     folder = tmp_path / "res"
-    assert tdetsm("batch", str(write(tmp_path, SMALL)), "--out", str(folder), cwd=tmp_path).returncode == 0
+    assert (
+        tdetsm("batch", str(write(tmp_path, SMALL)), "--out", str(folder), cwd=tmp_path).returncode
+        == 0
+    )
     out = tdetsm("summarize", str(folder), "--by", "gamma", "--csv", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     table = list(csv.DictReader(out.stdout.splitlines()))
     assert [(r["controller"], r["gamma"], r["runs"]) for r in table] == [
-        ("hsia", "0.3", "2"), ("hsia", "0.6", "2"), ("tsm", "0.3", "2"), ("tsm", "0.6", "2")]
+        ("hsia", "0.3", "2"),
+        ("hsia", "0.6", "2"),
+        ("tsm", "0.3", "2"),
+        ("tsm", "0.6", "2"),
+    ]
     assert {"q1_mean", "q1_std", "q2_mean", "q2_std", "unit"} <= set(table[0])
-    rep = json.loads(tdetsm("summarize", str(folder), "--by", "seed", "--json", cwd=tmp_path).stdout)
+    rep = json.loads(
+        tdetsm("summarize", str(folder), "--by", "seed", "--json", cwd=tmp_path).stdout
+    )
     assert rep["group_by"] == ["scenario", "controller", "seed"] and len(rep["groups"]) == 4
     bad = tdetsm("summarize", str(folder), "--by", "colour", cwd=tmp_path)
     assert bad.returncode == 2 and "--by colour" in bad.stderr
@@ -172,8 +199,12 @@ beta = [5.0, 10.0, 20.0]
     path = write(tmp_path, text)
     exe = Path(sys.executable).with_name("tdetsm")
     folder = tmp_path / "killed"
-    proc = subprocess.Popen([str(exe), "batch", str(path), "--out", str(folder), "--workers", "1"],
-                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [str(exe), "batch", str(path), "--out", str(folder), "--workers", "1"],
+        env=ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     results = folder / "results.csv"
     deadline = time.time() + 120
     while time.time() < deadline:
@@ -248,7 +279,10 @@ hold = 0.2
 
 def test_another_batch_in_the_same_folder_is_refused_and_fresh_keeps_a_backup(tmp_path):
     folder = tmp_path / "res"
-    assert tdetsm("batch", str(write(tmp_path, SMALL)), "--out", str(folder), cwd=tmp_path).returncode == 0
+    assert (
+        tdetsm("batch", str(write(tmp_path, SMALL)), "--out", str(folder), cwd=tmp_path).returncode
+        == 0
+    )
     before = (folder / "results.csv").read_text()
     other = write(tmp_path, SMALL.replace("[0.3, 0.6]", "[0.3, 0.7]"), "other.toml")
     out = tdetsm("batch", str(other), "--out", str(folder), cwd=tmp_path)
@@ -262,8 +296,9 @@ def test_another_batch_in_the_same_folder_is_refused_and_fresh_keeps_a_backup(tm
 
 def test_saved_run_is_plain_numpy_and_reruns_bit_for_bit(tmp_path):
     folder = tmp_path / "run1"
-    out = tdetsm("run", "sim-two", "--duration", "0.5", "--gamma", "0.6", "--out", str(folder),
-                 cwd=tmp_path)
+    out = tdetsm(
+        "run", "sim-two", "--duration", "0.5", "--gamma", "0.6", "--out", str(folder), cwd=tmp_path
+    )
     assert out.returncode == 0, out.stderr
     with np.load(folder / "run.npz") as data:  # numpy alone reads it
         assert data["q"].shape == data["q_des"].shape == (1501, 2)
@@ -293,10 +328,21 @@ def test_save_series_writes_a_folder_per_run(tmp_path):
 def test_dask_local_cluster_gives_the_local_rows(tmp_path):
     pytest.importorskip("distributed")
     path = write(tmp_path, SMALL)
-    local = tdetsm("batch", str(path), "--out", str(tmp_path / "local"), "--workers", "2", cwd=tmp_path)
+    local = tdetsm(
+        "batch", str(path), "--out", str(tmp_path / "local"), "--workers", "2", cwd=tmp_path
+    )
     assert local.returncode == 0, local.stderr
-    dask = tdetsm("batch", str(path), "--out", str(tmp_path / "dask"), "--executor", "dask-local",
-                  "--workers", "2", cwd=tmp_path)
+    dask = tdetsm(
+        "batch",
+        str(path),
+        "--out",
+        str(tmp_path / "dask"),
+        "--executor",
+        "dask-local",
+        "--workers",
+        "2",
+        cwd=tmp_path,
+    )
     assert dask.returncode == 0, dask.stderr
     assert strip_wall(rows_of(tmp_path / "dask")) == strip_wall(rows_of(tmp_path / "local"))
     bad = tdetsm("batch", str(path), "--executor", "ray://x", cwd=tmp_path)

@@ -18,8 +18,9 @@ ENV = {**os.environ, "NO_COLOR": "1", "COLUMNS": "120"}
 def tdetsm(*args, cwd):
     exe = Path(sys.executable).with_name("tdetsm")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "tdetsm_cli"]
-    return subprocess.run(cmd + list(args), capture_output=True, text=True, cwd=cwd, env=ENV,
-                          timeout=300)
+    return subprocess.run(
+        cmd + list(args), capture_output=True, text=True, cwd=cwd, env=ENV, timeout=300
+    )
 
 
 def test_console_script_is_installed():
@@ -34,14 +35,16 @@ def test_list_names_every_scenario(tmp_path):
 
 
 def test_run_json_has_the_documented_shape(tmp_path):
-    out = tdetsm("run", "sim-two", "--duration", "0.5", "--controller", "jin", "--json", cwd=tmp_path)
+    out = tdetsm(
+        "run", "sim-two", "--duration", "0.5", "--controller", "jin", "--json", cwd=tmp_path
+    )
     assert out.returncode == 0, out.stderr
     rep = json.loads(out.stdout)  # one JSON object and nothing else
     assert rep["scenario"] == "sim-two" and rep["unit"] == "1e-3 deg"
     assert rep["columns"] == ["q1", "q2"]
     (row,) = rep["rows"]
     assert row["controller"] == "jin" and len(row["rms"]) == 2 and len(row["max"]) == 2
-    assert all(m >= r > 0 for m, r in zip(row["max"], row["rms"]))
+    assert all(m >= r > 0 for m, r in zip(row["max"], row["rms"], strict=True))
 
 
 def test_compare_json_rows_and_ratios(tmp_path):
@@ -51,35 +54,46 @@ def test_compare_json_rows_and_ratios(tmp_path):
     assert [r["controller"] for r in rep["rows"]] == ["hsia", "jin", "tsm"]
     tsm = rep["rows"][2]
     assert tsm["ratio"] == [1.0, 1.0]
-    assert rep["paper_order"] == ["hsia", "jin", "tsm"] and isinstance(rep["order_reproduced"], bool)
+    assert rep["paper_order"] == ["hsia", "jin", "tsm"] and isinstance(
+        rep["order_reproduced"], bool
+    )
 
 
 def test_compare_table_is_readable(tmp_path):
     out = tdetsm("compare", "sim-one", "--duration", "2", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    for text in ("Hsia (31)", "Jin (32)", "proposed (13)", "1e-3 rad", "true joint error",
-                 "after start-up (t >= 1 s)"):
+    for text in (
+        "Hsia (31)",
+        "Jin (32)",
+        "proposed (13)",
+        "1e-3 rad",
+        "true joint error",
+        "after start-up (t >= 1 s)",
+    ):
         assert text in out.stdout, text
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["run", "no-such"], "unknown scenario 'no-such'"),
-    (["run", "sim-two", "--gamma", "1.5"], "--gamma"),
-    (["run", "sim-two", "--m-bar", "0.1,0.2,0.3"], "--m-bar"),
-    (["run", "sim-two", "--gamma", "abc"], "--gamma"),
-    (["run", "sim-two", "--controller", "pid"], "--controller"),
-    (["run", "sim-two", "--plant-step", "3e-4"], "--plant-step"),
-    (["compare", "sim-two", "--controllers", "hsia,pid"], "--controllers"),
-    (["run", "missing.toml"], "missing.toml"),
-    (["run", "puma", "--payload", "3.5"], "--payload"),
-    (["compare", "puma", "--payload", "-1"], "--payload"),
-    (["run", "sim-two", "--duration", "-1"], "--duration"),
-    (["sweep", "sim-two", "--gamma", "0:1.5:0.5"], "--gamma"),
-    (["sweep", "sim-two", "--gamma", "0;1"], "--gamma"),
-    (["sweep", "sim-two"], "--gamma"),
-    (["sweep", "sim-two", "--m-bar", "0,1"], "--m-bar"),
-    (["calibrate", "sim-two"], "paper.rms.hsia"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["run", "no-such"], "unknown scenario 'no-such'"),
+        (["run", "sim-two", "--gamma", "1.5"], "--gamma"),
+        (["run", "sim-two", "--m-bar", "0.1,0.2,0.3"], "--m-bar"),
+        (["run", "sim-two", "--gamma", "abc"], "--gamma"),
+        (["run", "sim-two", "--controller", "pid"], "--controller"),
+        (["run", "sim-two", "--plant-step", "3e-4"], "--plant-step"),
+        (["compare", "sim-two", "--controllers", "hsia,pid"], "--controllers"),
+        (["run", "missing.toml"], "missing.toml"),
+        (["run", "puma", "--payload", "3.5"], "--payload"),
+        (["compare", "puma", "--payload", "-1"], "--payload"),
+        (["run", "sim-two", "--duration", "-1"], "--duration"),
+        (["sweep", "sim-two", "--gamma", "0:1.5:0.5"], "--gamma"),
+        (["sweep", "sim-two", "--gamma", "0;1"], "--gamma"),
+        (["sweep", "sim-two"], "--gamma"),
+        (["sweep", "sim-two", "--m-bar", "0,1"], "--m-bar"),
+        (["calibrate", "sim-two"], "paper.rms.hsia"),
+    ],
+)
 def test_user_errors_exit_2_with_one_line_and_no_traceback(tmp_path, args, needle):
     out = tdetsm(*args, cwd=tmp_path)
     assert out.returncode == 2, (out.stdout, out.stderr)
@@ -98,14 +112,17 @@ def test_bad_scenario_file_names_file_and_key(tmp_path):
 
 
 def test_divergence_exits_1_and_says_when_and_where(tmp_path):
-    out = tdetsm("run", "sim-two", "--m-bar", "30", "--controller", "hsia", "--duration", "5", cwd=tmp_path)
+    out = tdetsm(
+        "run", "sim-two", "--m-bar", "30", "--controller", "hsia", "--duration", "5", cwd=tmp_path
+    )
     assert out.returncode == 1
     assert "diverged at t =" in out.stderr and "joint" in out.stderr
     assert "Traceback" not in out.stderr
 
 
-@pytest.mark.parametrize("command", ["list", "robots", "run", "compare", "sweep", "calibrate",
-                                     "reproduce", "bench"])
+@pytest.mark.parametrize(
+    "command", ["list", "robots", "run", "compare", "sweep", "calibrate", "reproduce", "bench"]
+)
 def test_every_command_has_help_with_an_example(tmp_path, command):
     out = tdetsm(command, "--help", cwd=tmp_path)
     assert out.returncode == 0
@@ -113,14 +130,26 @@ def test_every_command_has_help_with_an_example(tmp_path, command):
 
 
 def test_bench_prints_figures(tmp_path):
-    out = tdetsm("bench", "sim-one", "--duration", "1", "--batch", "3", "--workers", "1", "--json",
-                 cwd=tmp_path)
+    out = tdetsm(
+        "bench",
+        "sim-one",
+        "--duration",
+        "1",
+        "--batch",
+        "3",
+        "--workers",
+        "1",
+        "--json",
+        cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stderr
     row, batch = json.loads(out.stdout)["cases"]
     assert batch["runs"] == 3 and batch["workers"] == 1 and batch["finished"] == 3
     assert batch["sim_seconds"] == 3.0 and batch["realtime_factor"] > 0
     assert row["name"] == "sim-one" and row["sim_seconds"] == 1.0
-    assert row["realtime_factor"] == pytest.approx(row["sim_seconds"] / row["wall_seconds"], rel=1e-12)
+    assert row["realtime_factor"] == pytest.approx(
+        row["sim_seconds"] / row["wall_seconds"], rel=1e-12
+    )
     assert row["controller_us_per_step"] > 0 and abs(sum(row["shares"].values()) - 1.0) < 1e-9
 
 
@@ -137,17 +166,22 @@ def test_robots_lists_the_four_urdfs_and_example_robot_data_arms(tmp_path):
 
 def test_installed_package_carries_urdfs_and_scenarios(tmp_path):
     """Run from a folder outside the repository, the package finds its own data files."""
-    code = ("import tdetsm_cli, tdetsm_cli.paths as p, pathlib; "
-            "pkg = pathlib.Path(tdetsm_cli.__file__).parent; "
-            "print(p.data_dir('urdf').is_relative_to(pkg), p.data_dir('scenarios').is_relative_to(pkg))")
+    code = (
+        "import tdetsm_cli, tdetsm_cli.paths as p, pathlib; "
+        "pkg = pathlib.Path(tdetsm_cli.__file__).parent; "
+        "print(p.data_dir('urdf').is_relative_to(pkg), p.data_dir('scenarios').is_relative_to(pkg))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert out.stdout.split() == ["True", "True"], out.stdout + out.stderr
 
 
 def test_lpf_controller_without_cutoff_is_a_user_error(tmp_path):
     f = tmp_path / "nolpf.toml"
-    f.write_text((Path(__file__).parent.parent / "scenarios" / "sim-one.toml").read_text()
-                 .replace("lpf_cutoff = 4000.0", ""))
+    f.write_text(
+        (Path(__file__).parent.parent / "scenarios" / "sim-one.toml")
+        .read_text()
+        .replace("lpf_cutoff = 4000.0", "")
+    )
     out = tdetsm("run", str(f), "--controller", "tsm-lpf", "--duration", "0.1", cwd=tmp_path)
     assert out.returncode == 2 and "control.lpf_cutoff" in out.stderr
     assert "Traceback" not in out.stderr
@@ -162,13 +196,19 @@ def test_sweep_json_has_the_documented_shape(tmp_path):
     assert rep["best_overall"] in (0.5, 1.0) and rep["unit"] == "1e-3 rad"
 
 
-@pytest.mark.parametrize("urdf, needle", [
-    ("<robot name='x'><link name='a'/>", "not valid XML"),
-    ("<?xml version='1.0'?><robot name='x'><link name='a'/></robot>", "no movable joint"),
-    ("<?xml version='1.0'?><robot name='x'><link name='a'/><joint name='j' type='revolute'>"
-     "<parent link='a'/><child link='zz'/><axis xyz='0 0 1'/>"
-     "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>", "bad.urdf"),
-])
+@pytest.mark.parametrize(
+    "urdf, needle",
+    [
+        ("<robot name='x'><link name='a'/>", "not valid XML"),
+        ("<?xml version='1.0'?><robot name='x'><link name='a'/></robot>", "no movable joint"),
+        (
+            "<?xml version='1.0'?><robot name='x'><link name='a'/><joint name='j' type='revolute'>"
+            "<parent link='a'/><child link='zz'/><axis xyz='0 0 1'/>"
+            "<limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>",
+            "bad.urdf",
+        ),
+    ],
+)
 def test_bad_urdf_is_one_line(tmp_path, urdf, needle):
     (tmp_path / "bad.urdf").write_text(urdf)
     (tmp_path / "s.toml").write_text('extends = "sim-one"\n[robot]\nurdf = "bad.urdf"\n')
@@ -187,8 +227,20 @@ def test_workers_do_not_change_the_numbers(tmp_path):
 
 def test_compare_keeps_going_when_a_row_diverges(tmp_path):
     """A divergence in a worker process comes back as that row's status; the table still prints."""
-    out = tdetsm("compare", "sim-two", "--m-bar", "30", "--duration", "2", "--controllers",
-                 "hsia,jin", "--workers", "2", "--json", cwd=tmp_path)
+    out = tdetsm(
+        "compare",
+        "sim-two",
+        "--m-bar",
+        "30",
+        "--duration",
+        "2",
+        "--controllers",
+        "hsia,jin",
+        "--workers",
+        "2",
+        "--json",
+        cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stderr
     rows = json.loads(out.stdout)["rows"]
     assert [r["status"] for r in rows] == ["diverged", "diverged"]
@@ -199,8 +251,15 @@ def test_a_file_that_cannot_be_written_is_one_line_and_exit_2(tmp_path):
     """An OS error on an output path (here a folder under a regular file) names the path and
     the reason, with no traceback."""
     (tmp_path / "plain").write_text("a file, not a folder")
-    out = tdetsm("run", "sim-one", "--duration", "0.1", "--out", str(tmp_path / "plain" / "run"),
-                 cwd=tmp_path)
+    out = tdetsm(
+        "run",
+        "sim-one",
+        "--duration",
+        "0.1",
+        "--out",
+        str(tmp_path / "plain" / "run"),
+        cwd=tmp_path,
+    )
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert out.stderr.startswith("tdetsm: error: ") and "plain" in out.stderr
     assert (tmp_path / "plain").read_text() == "a file, not a folder"
@@ -212,25 +271,51 @@ HEAVY = ("numpy", "pinocchio", "yourdfpy", "scipy", "matplotlib")
 def imported_after(argv, cwd, env=None):
     """Which of HEAVY a fresh interpreter holds after importing the CLI and, unless argv is
     None, running ``tdetsm ARGV`` in that same process."""
-    run = ("" if argv is None else
-           f"try:\n    main({argv!r})\nexcept SystemExit as exc:\n    assert not exc.code, exc.code\n")
-    code = (f"import json, sys\nfrom tdetsm_cli.cli import main\n{run}"
-            f"print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=cwd,
-                         env={**ENV, **(env or {})}, timeout=300)
+    run = (
+        ""
+        if argv is None
+        else f"try:\n    main({argv!r})\n"
+        "except SystemExit as exc:\n    assert not exc.code, exc.code\n"
+    )
+    code = (
+        f"import json, sys\nfrom tdetsm_cli.cli import main\n{run}"
+        f"print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env={**ENV, **(env or {})},
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr
     return set(json.loads(out.stdout.splitlines()[-1]))
 
 
-@pytest.mark.parametrize("argv, env, allowed", [
-    (None, None, set()),
-    (["--help"], None, set()),
-    (["--version"], None, set()),
-    (["list"], None, {"numpy"}),  # the controllers' module (their descriptions) imports numpy
-    ([], {"_TDETSM_COMPLETE": "bash_complete", "COMP_WORDS": "tdetsm run sim-two --robot u",
-          "COMP_CWORD": "4"}, set()),
-    (["robots"], None, {"numpy", "pinocchio"}),  # Pinocchio parses the URDFs; yourdfpy is not needed
-])
+@pytest.mark.parametrize(
+    "argv, env, allowed",
+    [
+        (None, None, set()),
+        (["--help"], None, set()),
+        (["--version"], None, set()),
+        (["list"], None, {"numpy"}),  # the controllers' module (their descriptions) imports numpy
+        (
+            [],
+            {
+                "_TDETSM_COMPLETE": "bash_complete",
+                "COMP_WORDS": "tdetsm run sim-two --robot u",
+                "COMP_CWORD": "4",
+            },
+            set(),
+        ),
+        (
+            ["robots"],
+            None,
+            {"numpy", "pinocchio"},
+        ),  # Pinocchio parses the URDFs; yourdfpy is not needed
+    ],
+)
 def test_the_quick_commands_import_no_heavy_module(tmp_path, argv, env, allowed):
     """Starting, --help, list and the completion load neither numpy nor Pinocchio, nor yourdfpy
     (0.7 s with trimesh), scipy or matplotlib; the commands import what they use."""
@@ -247,8 +332,12 @@ def test_version_is_the_installed_distributions(tmp_path):
 def complete(words, cwd):
     """What `tdetsm`'s bash completion offers for the last of ``words``."""
     exe = Path(sys.executable).with_name("tdetsm")
-    env = {**ENV, "_TDETSM_COMPLETE": "bash_complete", "COMP_WORDS": words,
-           "COMP_CWORD": str(len(words.split()) - 1)}
+    env = {
+        **ENV,
+        "_TDETSM_COMPLETE": "bash_complete",
+        "COMP_WORDS": words,
+        "COMP_CWORD": str(len(words.split()) - 1),
+    }
     out = subprocess.run([str(exe)], capture_output=True, text=True, cwd=cwd, env=env, timeout=60)
     assert out.returncode == 0, out.stderr
     pairs = [line.split(",", 1) for line in out.stdout.splitlines()]
@@ -261,7 +350,7 @@ def test_completion_of_a_scenario_gives_the_shipped_names_and_toml_files(tmp_pat
     (tmp_path / "sim-notes.txt").write_text("")
     shipped = [n for n in scenario_names() if n.startswith("sim-")]
     assert {"sim-one", "sim-two"} <= set(shipped)
-    assert complete("tdetsm run sim-", tmp_path) == shipped + ["sim-mine.toml"]
+    assert complete("tdetsm run sim-", tmp_path) == [*shipped, "sim-mine.toml"]
     assert complete("tdetsm compare sim-t", tmp_path) == ["sim-two"]
 
 

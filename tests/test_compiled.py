@@ -32,7 +32,11 @@ def test_the_core_is_the_installed_extension():
     path = Path(compiled._core.__file__)
     assert path.suffix in (".so", ".pyd") and path.parent.name == "tdetsm_cli"
     assert compiled.JOINT_TYPES["JointModelRZ"] == 2 and compiled.MAXJ == 12
-    assert compiled.STATUS[0] == "finished" and set(compiled.TERM_KINDS) == {"Spring", "Sine", "Constant"}
+    assert compiled.STATUS[0] == "finished" and set(compiled.TERM_KINDS) == {
+        "Spring",
+        "Sine",
+        "Constant",
+    }
 
 
 def test_controller_and_friction_headers_include_no_dynamics():
@@ -69,9 +73,9 @@ def test_compiled_controller_is_the_python_controller(controller):
 
 
 CASES = [
-    ("sim-two", {"run.duration": 2.0}, "tsm"),       # Coulomb friction, noise, sticking
+    ("sim-two", {"run.duration": 2.0}, "tsm"),  # Coulomb friction, noise, sticking
     ("sim-two", {"run.duration": 2.0}, "tsm-lpf"),
-    ("sim-one", {"run.duration": 4.0}, "tsm"),       # spring and sine, stiction
+    ("sim-one", {"run.duration": 4.0}, "tsm"),  # spring and sine, stiction
     ("scara-circle", {"run.duration": 0.5}, "hsia"),  # Stribeck friction, quantized encoders
     ("puma", {"run.duration": 2.0, "robot.payload": 2.0}, "hsia"),  # armature, payload
     ("puma", {"run.duration": 2.0, "actuator.torque_limit": [12.0, 40.0, 38.28]}, "jin"),
@@ -93,8 +97,9 @@ def test_compiled_run_is_the_python_run(name, over, controller):
 
 
 def test_divergence_is_reported_the_same_way():
-    sc = load_scenario("sim-two", {"run.duration": 1.5, "startup.hold": 0.2,
-                                   "actuator.torque_limit": [20.0, 9.0]})
+    sc = load_scenario(
+        "sim-two", {"run.duration": 1.5, "startup.hold": 0.2, "actuator.torque_limit": [20.0, 9.0]}
+    )
     outcomes = []
     for engine in ("auto", "python"):
         with pytest.raises(Exception) as info:
@@ -125,11 +130,17 @@ def test_compiled_friction_solve_is_the_python_solve(fixed):
     for case in range(300):
         n = 2 + case % 6
         fr, M, h, v, v_free, stuck = random_case(gen, n)
-        ref = [np.array(x) for x in FrictionSolver(fr, h).solve(
-            v.tolist(), v_free.tolist(), M.tolist(), stuck.tolist(), fixed=fixed)]
+        ref = [
+            np.array(x)
+            for x in FrictionSolver(fr, h).solve(
+                v.tolist(), v_free.tolist(), M.tolist(), stuck.tolist(), fixed=fixed
+            )
+        ]
         got = compiled.friction_solve(fr, h, v, v_free, M, stuck, fixed)
         assert got is not None, f"case {case}"
         assert np.array_equal(np.sign(got[0]), np.sign(ref[0])), f"case {case}"
-        pscale = np.abs(M).max() * (np.abs(v_free).max() + np.abs(ref[0]).max()) + h * fr.static.max()
-        for a, b in zip(got, ref):
+        pscale = (
+            np.abs(M).max() * (np.abs(v_free).max() + np.abs(ref[0]).max()) + h * fr.static.max()
+        )
+        for a, b in zip(got, ref, strict=True):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * pscale)

@@ -17,8 +17,15 @@ L = 1e-3
 
 
 def make_gains(n=2, beta=10.0, gamma=0.4, lpf=None):
-    return Gains(m_bar=np.array([0.4, 0.2][:n]), k_p=np.full(n, 100.0), k_d=np.full(n, 20.0),
-                 beta=np.full(n, beta), gamma=np.full(n, gamma), period=L, lpf_cutoff=lpf)
+    return Gains(
+        m_bar=np.array([0.4, 0.2][:n]),
+        k_p=np.full(n, 100.0),
+        k_d=np.full(n, 20.0),
+        beta=np.full(n, beta),
+        gamma=np.full(n, gamma),
+        period=L,
+        lpf_cutoff=lpf,
+    )
 
 
 def measurement_sequence(n=2, K=400, seed=0):
@@ -82,8 +89,9 @@ def test_gamma_one_is_jin_to_the_bit():
     seq = measurement_sequence()
     g = make_gains(beta=10.0, gamma=1.0)
     assert np.array_equal(run_family(g, *seq), literal(*seq, g, "jin"))
-    assert np.array_equal(run_family(gains_for("jin", make_gains(gamma=0.4)), *seq),
-                          literal(*seq, g, "jin"))
+    assert np.array_equal(
+        run_family(gains_for("jin", make_gains(gamma=0.4)), *seq), literal(*seq, g, "jin")
+    )
 
 
 def test_gamma_zero_is_sliding_mode():
@@ -113,7 +121,7 @@ def test_sig_is_odd_and_continuous(gamma):
     # continuous at 0: |sig(s)| = |s|^gamma -> 0, and monotone increasing
     eps = 10.0 ** -np.arange(1, 15)
     vals = sig(eps, np.full_like(eps, gamma))
-    assert np.all(np.diff(vals) < 0) and vals[-1] <= 1e-14 ** gamma * 1.0000001
+    assert np.all(np.diff(vals) < 0) and vals[-1] <= 1e-14**gamma * 1.0000001
     ss = np.sort(s)
     assert np.all(np.diff(sig(ss, np.full_like(ss, gamma))) >= 0)
 
@@ -130,8 +138,14 @@ def test_sliding_surface_is_eq_3():
     a, w = 0.01, 3.0
     K = 2000
     t = L * np.arange(K)
-    g = Gains(m_bar=np.array([0.5]), k_p=np.array([100.0]), k_d=np.array([20.0]),
-              beta=np.array([10.0]), gamma=np.array([0.5]), period=L)
+    g = Gains(
+        m_bar=np.array([0.5]),
+        k_p=np.array([100.0]),
+        k_d=np.array([20.0]),
+        beta=np.array([10.0]),
+        gamma=np.array([0.5]),
+        period=L,
+    )
     c = TDEController(g)
     y = a * np.sin(w * t)[:, None]
     c.reset(np.zeros(1))  # arm at rest at 0 before t = 0: the first difference starts from 0
@@ -174,16 +188,31 @@ def test_controller_imports_no_dynamics_and_takes_no_model():
         if isinstance(node, ast.Import):
             imported |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom):
-            imported.add((node.module or "").split(".")[0] if node.level == 0 else "." + (node.module or ""))
+            imported.add(
+                (node.module or "").split(".")[0] if node.level == 0 else "." + (node.module or "")
+            )
     assert imported <= {"__future__", "dataclasses", "numpy"}, imported
     assert "pinocchio" not in src and "import pin" not in src
     # built from the gains alone; fed y, the reference and its own applied torque, nothing else
     assert list(inspect.signature(TDEController.__init__).parameters) == ["self", "gains"]
     assert list(inspect.signature(TDEController.step).parameters) == [
-        "self", "y", "q_d", "qd_d", "qdd_d", "tau_prev"]
+        "self",
+        "y",
+        "q_d",
+        "qd_d",
+        "qdd_d",
+        "tau_prev",
+    ]
     assert list(inspect.signature(TDEController.reset).parameters) == ["self", "y0", "tau0"]
     assert {f for f in Gains.__dataclass_fields__} == {
-        "m_bar", "k_p", "k_d", "beta", "gamma", "period", "lpf_cutoff"}
+        "m_bar",
+        "k_p",
+        "k_d",
+        "beta",
+        "gamma",
+        "period",
+        "lpf_cutoff",
+    }
 
 
 def test_simulation_feeds_controller_only_measurements(monkeypatch):
@@ -206,8 +235,10 @@ def test_simulation_feeds_controller_only_measurements(monkeypatch):
 
 def test_closed_loop_beta_zero_equals_hsia_bitwise():
     sc = load_scenario("sim-two", {"run.duration": 0.5, "startup.hold": 0.1})
-    a = simulate(load_scenario("sim-two", {"run.duration": 0.5, "startup.hold": 0.1,
-                                            "control.beta": 0.0}), "tsm")
+    a = simulate(
+        load_scenario("sim-two", {"run.duration": 0.5, "startup.hold": 0.1, "control.beta": 0.0}),
+        "tsm",
+    )
     b = simulate(sc, "hsia")
     assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
 

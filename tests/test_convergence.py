@@ -23,10 +23,13 @@ def test_default_step_is_within_1_percent_of_10x_finer(name):
     sc = load_scenario(name)
     # the stored reference is for this scenario's plant as it now stands
     assert DATA["ensemble"] == ENSEMBLE
-    assert sc.integrator == ref["integrator"] and sc.plant_step == pytest.approx(ref["step"], rel=1e-12)
+    assert sc.integrator == ref["integrator"] and sc.plant_step == pytest.approx(
+        ref["step"], rel=1e-12
+    )
     assert ref["reference_step"] == pytest.approx(sc.plant_step / 10.0, rel=1e-12)
     assert set(ref["controllers"]) == set(sc.controllers)
     for controller, row in ref["controllers"].items():
         mean = ensemble_rms(name, controller).mean(axis=0)
-        np.testing.assert_allclose(mean, row["reference_mean"], rtol=0.01, atol=0,
-                                   err_msg=f"{name} {controller}")
+        np.testing.assert_allclose(
+            mean, row["reference_mean"], rtol=0.01, atol=0, err_msg=f"{name} {controller}"
+        )

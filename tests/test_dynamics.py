@@ -373,8 +373,9 @@ def test_energy_conserved_in_free_motion(name):
         return np.concatenate([x[n:], pin.aba(model, data, x[:n], x[n:], np.zeros(n))])
 
     t = np.linspace(0.0, 2.0, 201)
-    sol = solve_ivp(rhs, (0.0, 2.0), np.concatenate([q0, v0]), method="DOP853",
-                    t_eval=t, rtol=1e-10, atol=1e-12)
+    sol = solve_ivp(
+        rhs, (0.0, 2.0), np.concatenate([q0, v0]), method="DOP853", t_eval=t, rtol=1e-10, atol=1e-12
+    )
     assert sol.success, sol.message
     kin = np.array([pin.computeKineticEnergy(model, data, x[:n], x[n:]) for x in sol.y.T])
     pot = np.array([pin.computePotentialEnergy(model, data, x[:n]) for x in sol.y.T])

@@ -20,7 +20,10 @@ L = 1e-3
 
 def fr(B, Fc, Fs, vs=0.01):
     n = np.atleast_1d(Fc).shape[0]
-    a = lambda x: np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
+
+    def a(x):
+        return np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
+
     return JointFriction(a(B), a(Fc), a(Fs), a(vs))
 
 
@@ -83,8 +86,12 @@ def test_energy_fourth_order_without_friction(robot_name):
         p = EventPlant(robot, JointFriction.none(n), Disturbance(), L / steps)
         p.reset(np.full(n, 0.4), np.zeros(n), 0.0)
         data = robot.model.createData()
-        energy = lambda: (pin.computeKineticEnergy(robot.model, data, p.q, p.v)
-                          + pin.computePotentialEnergy(robot.model, data, p.q))
+
+        def energy():
+            return pin.computeKineticEnergy(
+                robot.model, data, p.q, p.v
+            ) + pin.computePotentialEnergy(robot.model, data, p.q)
+
         e0 = energy()
         errs, kes = [], []
         for _ in range(1000):
@@ -100,8 +107,12 @@ def test_friction_only_dissipates():
     p = EventPlant(robot, fr([0.5, 0.5], [3.0, 2.0], [4.0, 2.5]), Disturbance(), L)
     p.reset(np.array([0.5, -0.5]), np.zeros(2), 0.0)
     data = robot.model.createData()
-    energy = lambda: (pin.computeKineticEnergy(robot.model, data, p.q, p.v)
-                      + pin.computePotentialEnergy(robot.model, data, p.q))
+
+    def energy():
+        return pin.computeKineticEnergy(robot.model, data, p.q, p.v) + pin.computePotentialEnergy(
+            robot.model, data, p.q
+        )
+
     e = [energy()]
     for _ in range(3000):
         p.advance(np.zeros(2), 1)
@@ -152,4 +163,3 @@ def test_fallback_to_moreau_keeps_the_physics(monkeypatch):
     for _ in range(100):
         p.advance(np.array([4.0]), 1)
         assert p.q[0] == q
-

@@ -22,7 +22,7 @@ def test_scara_references_are_exact(name):
     sc = load_scenario(name)
     tr = sc.trajectory
     t = np.linspace(0.01, sc.duration - 0.01, 2001)
-    q, qd, qdd = tr.sample(t)
+    _q, qd, qdd = tr.sample(t)
     np.testing.assert_allclose(qd, central(lambda x: tr.sample(x)[0], t, 1e-5), rtol=0, atol=1e-7)
     np.testing.assert_allclose(qdd, central(lambda x: tr.sample(x)[1], t, 1e-5), rtol=0, atol=1e-5)
 
@@ -50,7 +50,7 @@ def test_lu_reference_follows_the_lu_system():
     sc = load_scenario("scara-chaotic")
     tr = sc.trajectory
     tau = np.linspace(0.0, 1.9, 500)
-    x, f, g = tr.states_at(tau / tr.time_scale)
+    x, f, _g = tr.states_at(tau / tr.time_scale)
     a = 35.0  # the Lu system's a (paper)
     np.testing.assert_allclose(x[0], [-10.0, -5.0, 5.0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(f[:, 0], a * (x[:, 1] - x[:, 0]), rtol=1e-12, atol=1e-9)
@@ -76,8 +76,9 @@ def test_puma_sensor_and_limits_are_the_papers():
     np.testing.assert_allclose(sc.robot.model.armature, 200e-6 * 120**2, rtol=1e-12, atol=0)
     scara = load_scenario("scara-circle")
     np.testing.assert_allclose(scara.torque_limit, [239.0, 73.6], rtol=1e-12, atol=0)
-    np.testing.assert_allclose(scara.encoder.resolution, 2 * np.pi / (4096 * np.array([100, 80])),
-                               rtol=1e-12, atol=0)
+    np.testing.assert_allclose(
+        scara.encoder.resolution, 2 * np.pi / (4096 * np.array([100, 80])), rtol=1e-12, atol=0
+    )
 
 
 def test_payload_adds_its_weight_at_the_tool():
@@ -88,27 +89,41 @@ def test_payload_adds_its_weight_at_the_tool():
     d, dp = r.model.createData(), rp.model.createData()
     g0 = pin.computeGeneralizedGravity(r.model, d, q).copy()
     g1 = pin.computeGeneralizedGravity(rp.model, dp, q)
-    J = pin.computeFrameJacobian(r.model, d, q, r.model.getFrameId("tool"), pin.LOCAL_WORLD_ALIGNED)[:3]
-    np.testing.assert_allclose(g1 - g0, J.T @ np.array([0.0, 0.0, 2.15 * 9.81]), rtol=1e-12, atol=1e-12)
+    J = pin.computeFrameJacobian(
+        r.model, d, q, r.model.getFrameId("tool"), pin.LOCAL_WORLD_ALIGNED
+    )[:3]
+    np.testing.assert_allclose(
+        g1 - g0, J.T @ np.array([0.0, 0.0, 2.15 * 9.81]), rtol=1e-12, atol=1e-12
+    )
     assert r.model.inertias[3].mass == pytest.approx(rp.model.inertias[3].mass - 2.15, abs=1e-12)
 
 
-@pytest.mark.parametrize("over, needle", [
-    ({"robot.payload": 3.5}, "in [0, 3] kg"),
-    ({"robot.payload": -1.0}, ">= 0"),
-    ({"trajectory.positions_deg": [[0, 30, -30, 0], [0, 30, -60, 0], [0, 60, -30, 0]]},
-     "leaves the joint limits"),
-])
+@pytest.mark.parametrize(
+    "over, needle",
+    [
+        ({"robot.payload": 3.5}, "in [0, 3] kg"),
+        ({"robot.payload": -1.0}, ">= 0"),
+        (
+            {"trajectory.positions_deg": [[0, 30, -30, 0], [0, 30, -60, 0], [0, 60, -30, 0]]},
+            "leaves the joint limits",
+        ),
+    ],
+)
 def test_bad_experiment_inputs_are_refused_before_the_run(over, needle):
     with pytest.raises(ScenarioError, match=None) as info:
         load_scenario("puma", over)
     assert needle in str(info.value)
 
 
-@pytest.mark.parametrize("text, values", [
-    ("0:1:0.25", [0.0, 0.25, 0.5, 0.75, 1.0]), ("0,0.2,0.4", [0.0, 0.2, 0.4]), ("0.4", [0.4]),
-    ("0:1:0.1", [round(0.1 * i, 12) for i in range(11)]),
-])
+@pytest.mark.parametrize(
+    "text, values",
+    [
+        ("0:1:0.25", [0.0, 0.25, 0.5, 0.75, 1.0]),
+        ("0,0.2,0.4", [0.0, 0.2, 0.4]),
+        ("0.4", [0.4]),
+        ("0:1:0.1", [round(0.1 * i, 12) for i in range(11)]),
+    ],
+)
 def test_sweep_values_parse(text, values):
     assert parse_values(text, "--gamma") == values
 
@@ -170,12 +185,23 @@ def test_calibration_recovers_known_friction(tmp_path):
     Hsia RMS is not strictly proportional to F_c, and quantization makes it slightly rough)."""
     src = load_scenario("sim-one")
     truth = 12.0
-    target = simulate(load_scenario("sim-one", {"friction.coulomb": truth, "friction.static": truth,
-                                                "run.duration": 3.0}), "hsia").rms()[0] * 1e3
-    text = (src.path.read_text()
-            .replace("coulomb = 20.0 ", "coulomb = 24.0 ").replace("static = 20.0 ", "static = 24.0 ")
-            .replace("duration = 10.0 ", "duration = 3.0 ")
-            .replace('notes = "gamma', f'rms = {{ hsia = [{float(target)!r}] }}\nnotes = "gamma'))
+    target = (
+        simulate(
+            load_scenario(
+                "sim-one",
+                {"friction.coulomb": truth, "friction.static": truth, "run.duration": 3.0},
+            ),
+            "hsia",
+        ).rms()[0]
+        * 1e3
+    )
+    text = (
+        src.path.read_text()
+        .replace("coulomb = 20.0 ", "coulomb = 24.0 ")
+        .replace("static = 20.0 ", "static = 24.0 ")
+        .replace("duration = 10.0 ", "duration = 3.0 ")
+        .replace('notes = "gamma', f'rms = {{ hsia = [{float(target)!r}] }}\nnotes = "gamma')
+    )
     path = tmp_path / "fit.toml"
     path.write_text(text)
     rep = calibrate(str(path), max_evals=20)

@@ -26,10 +26,12 @@ EPS = np.finfo(float).eps
 
 
 def friction(B, Fc, Fs, vs) -> JointFriction:
-    return JointFriction(np.atleast_1d(np.asarray(B, dtype=float)),
-                         np.atleast_1d(np.asarray(Fc, dtype=float)),
-                         np.atleast_1d(np.asarray(Fs, dtype=float)),
-                         np.atleast_1d(np.asarray(vs, dtype=float)))
+    return JointFriction(
+        np.atleast_1d(np.asarray(B, dtype=float)),
+        np.atleast_1d(np.asarray(Fc, dtype=float)),
+        np.atleast_1d(np.asarray(Fs, dtype=float)),
+        np.atleast_1d(np.asarray(vs, dtype=float)),
+    )
 
 
 def stribeck(Fc, Fs, vs, v):
@@ -212,8 +214,9 @@ def test_pure_coulomb_linear_deceleration_then_rest(v0):
     # so v(t_k) = v0 - sgn(v0) F_c t_k / I holds to accumulated round-off (~1e4 steps * eps *
     # |v0| ~ 1e-11 rad/s): atol 1e-9 rad/s.
     before = ts < t_stop - 2 * h
-    np.testing.assert_allclose(vs_[before], v0 - np.sign(v0) * Fc * ts[before] / I,
-                               rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(
+        vs_[before], v0 - np.sign(v0) * Fc * ts[before] / I, rtol=0.0, atol=1e-9
+    )
     # It stops within one plant step of t_stop (the last partial step sticks) ...
     first_rest = int(np.argmax(~moving))
     assert not moving[first_rest] and abs(ts[first_rest] - t_stop) <= L * h + h
@@ -357,8 +360,9 @@ def brute_force_modes(fr, M, h, v, v_free, stuck, slack):
         vscale = np.abs(v_next).max() + np.abs(v_free).max() + 1e-300
         pscale = np.abs(M).max() * vscale + h * fr.static.max()
         ok = all(v_next[i] * mode[i] > -slack * vscale for i in S)
-        ok = ok and all(abs(p[i]) <= h * fr.static[i] + slack * pscale
-                        for i in range(n) if mode[i] == 0.0)
+        ok = ok and all(
+            abs(p[i]) <= h * fr.static[i] + slack * pscale for i in range(n) if mode[i] == 0.0
+        )
         if ok:
             consistent.append(tuple(mode))
     return consistent
@@ -380,17 +384,18 @@ def test_coupled_solve_is_exact(n):
         vscale = np.abs(v_next).max() + np.abs(v_free).max()
         pscale = np.abs(M).max() * vscale + h * fr.static.max()
         # momentum balance M (v_next - v_free) = p_dry + p_visc
-        np.testing.assert_allclose(M @ (v_next - v_free), p_dry + p_visc,
-                                   rtol=0.0, atol=1e-12 * pscale)
+        np.testing.assert_allclose(
+            M @ (v_next - v_free), p_dry + p_visc, rtol=0.0, atol=1e-12 * pscale
+        )
         # viscous impulse is -h B v_next
-        np.testing.assert_allclose(p_visc, -h * fr.viscous * v_next,
-                                   rtol=1e-12, atol=1e-300)
+        np.testing.assert_allclose(p_visc, -h * fr.viscous * v_next, rtol=1e-12, atol=1e-300)
         # mode conditions
         lev = level(fr, v, stuck, mode)
         for i in range(n):
             if slide[i]:
-                assert p_dry[i] == pytest.approx(-h * lev[i] * mode[i], rel=0.0,
-                                                 abs=1e-12 * pscale), f"case {case} joint {i}"
+                assert p_dry[i] == pytest.approx(
+                    -h * lev[i] * mode[i], rel=0.0, abs=1e-12 * pscale
+                ), f"case {case} joint {i}"
             else:
                 assert v_next[i] == 0.0
                 assert abs(p_dry[i]) <= h * fr.static[i] + 1e-12 * pscale
@@ -406,9 +411,11 @@ def test_coupled_solve_is_exact(n):
 # the only one with the acceptance slack anywhere from +1e-3 to -1e-3 of the scales, so it is
 # not a round-off boundary case.  The module docstring promises the exact answer.
 CYCLING_CASE_3 = dict(
-    M=[[5.30653224699449, 0.5058112317728263, -0.8329456667930568],
-       [0.5058112317728263, 4.312290177788423, 2.15652415169585],
-       [-0.8329456667930568, 2.15652415169585, 1.310912481940704]],
+    M=[
+        [5.30653224699449, 0.5058112317728263, -0.8329456667930568],
+        [0.5058112317728263, 4.312290177788423, 2.15652415169585],
+        [-0.8329456667930568, 2.15652415169585, 1.310912481940704],
+    ],
     h=0.00014962572456035233,
     B=[3.1198344503432263, 4.802234025621498, 9.114832234876769],
     Fc=[11.043751876098334, 6.769827727186646, 0.8263673731681753],
@@ -427,7 +434,7 @@ def test_coupled_solve_finds_the_unique_consistent_mode_ill_conditioned():
     v, v_free, stuck = np.array(c["v"]), np.array(c["v_free"]), np.array(c["stuck"])
     for slack in (1e-3, 0.0, -1e-3):  # the premise: a unique, robustly consistent mode
         assert brute_force_modes(fr, M, h, v, v_free, stuck, slack) == [(0.0, 1.0, 1.0)]
-    v_next, p_dry, p_visc = friction_impulse(fr, v, v_free, M, h, stuck)
+    v_next, _p_dry, _p_visc = friction_impulse(fr, v, v_free, M, h, stuck)
     assert tuple(np.sign(v_next)) == (0.0, 1.0, 1.0)
 
 
@@ -447,22 +454,32 @@ def test_the_fallback_is_the_convex_problems_minimizer(n):
     gen = np.random.default_rng(77 + n)
     for case in range(40):
         fr, M, h, v, v_free, stuck = random_case(gen, n)
-        v_next, _, _ = FrictionSolver(fr, h).solve(v.tolist(), v_free.tolist(), M.tolist(),
-                                                   stuck.tolist(), fixed=True)
+        v_next, _, _ = FrictionSolver(fr, h).solve(
+            v.tolist(), v_free.tolist(), M.tolist(), stuck.tolist(), fixed=True
+        )
         v_next = np.array(v_next)
         keeps = ~stuck & (v != 0.0)
-        bound = h * np.array([stribeck(fr.coulomb[i], fr.static[i], fr.stribeck_velocity[i], v[i])
-                              if keeps[i] else fr.static[i] for i in range(n)])
+        bound = h * np.array(
+            [
+                stribeck(fr.coulomb[i], fr.static[i], fr.stribeck_velocity[i], v[i])
+                if keeps[i]
+                else fr.static[i]
+                for i in range(n)
+            ]
+        )
         g = M @ (v_next - v_free) + h * fr.viscous * v_next
         pscale = np.abs(M).max() * (np.abs(v_next).max() + np.abs(v_free).max()) + bound.max()
         moving = v_next != 0.0
-        np.testing.assert_allclose(g[moving], -bound[moving] * np.sign(v_next[moving]),
-                                   rtol=0, atol=1e-12 * pscale)
+        np.testing.assert_allclose(
+            g[moving], -bound[moving] * np.sign(v_next[moving]), rtol=0, atol=1e-12 * pscale
+        )
         assert np.all(np.abs(g[~moving]) <= bound[~moving] + 1e-12 * pscale), f"case {case}"
 
         def f(x):
             d = x - v_free
-            return 0.5 * d @ M @ d + 0.5 * h * float(fr.viscous @ (x * x)) + float(bound @ np.abs(x))
+            return (
+                0.5 * d @ M @ d + 0.5 * h * float(fr.viscous @ (x * x)) + float(bound @ np.abs(x))
+            )
 
         for x0 in (v_free, np.zeros(n)):
             res = minimize(f, x0, method="Powell", options={"xtol": 1e-12, "ftol": 1e-15})
@@ -511,7 +528,7 @@ def test_convergence_first_order_with_stick_slip():
     # First order: each halving should halve the error (measured against a reference at
     # 1/5 of the finest step, the ratio comes out ~2.0-2.3).  Require >= 1.6 per halving:
     # clearly above half order (sqrt 2 = 1.41) and robust to the non-smooth stick events.
-    for coarse, fine in zip(errs, errs[1:]):
+    for coarse, fine in itertools.pairwise(errs):
         assert coarse >= 1.6 * fine, f"errors {errs}: not first-order convergent"
     # and the coarsest error is small next to the motion (first order, C h with h = 0.5 ms)
     assert errs[0] < 0.02 * np.ptp(ref)

@@ -43,7 +43,7 @@ def run_energy(robot_name: str, h: float, fr: JointFriction | None = None):
     return E0, np.array(E), max(ke)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def frictionless_drift(robot_name: str, h: float) -> tuple[float, float]:
     """(max |E - E0|, max KE) of the frictionless, torque-free run: the integrator's
     energy fluctuation at this step (shared by tests 1 and 2)."""
@@ -78,10 +78,14 @@ def test_energy_conserved_without_friction(robot_name):
 def test_friction_only_dissipates(robot_name):
     h = 1e-4
     n = len(START[robot_name])
-    fr = JointFriction(viscous=np.full(n, 0.5), coulomb=np.full(n, 1.0),
-                       static=np.full(n, 1.5), stribeck_velocity=np.full(n, 0.1))
+    fr = JointFriction(
+        viscous=np.full(n, 0.5),
+        coulomb=np.full(n, 1.0),
+        static=np.full(n, 1.5),
+        stribeck_velocity=np.full(n, 0.1),
+    )
     E0, E, _ = run_energy(robot_name, h, fr)
-    bound, ke_max = frictionless_drift(robot_name, h)
+    bound, _ke_max = frictionless_drift(robot_name, h)
     # Friction never adds energy; what the measured energy may still do is fluctuate by the
     # integrator's O(h) amount, bounded by the frictionless run's max |E - E0| at this h.
     assert np.max(E) <= E0 + bound
@@ -121,8 +125,9 @@ def test_constant_disturbance_equal_to_tau_cancels_it():
 def test_spring_disturbance_is_restoring():
     K = 10.0  # N m/rad; free rotor, I = 1 kg m^2: omega = sqrt(K / I)
     h, L = 1e-4, 10
-    plant = free_rotor_plant(Disturbance(terms=(Spring(stiffness=np.array([K]),
-                                                       rest=np.zeros(1)),)), h)
+    plant = free_rotor_plant(
+        Disturbance(terms=(Spring(stiffness=np.array([K]), rest=np.zeros(1)),)), h
+    )
     plant.reset(np.array([0.1]), np.zeros(1), 0.0)
     n_periods = 6000  # 6 s, about three oscillation periods
     t = np.empty(n_periods + 1)
@@ -174,7 +179,10 @@ def test_period_torques_pure_sliding(v0):
         # (|q| <= 1, eps / T ~ 2e-13 rad/s): atol 1e-9 N m.
         assert pt.viscous[0] == pytest.approx(B * v_mean, rel=0.0, abs=1e-9)
         # the period's momentum balance with eq. (1) signs: I dv/T = tau - dry - viscous - tau_d
-        np.testing.assert_allclose(I * (plant.v[0] - v_start) / T,
-                                   tau[0] - pt.dry[0] - pt.viscous[0] - pt.tau_d[0],
-                                   rtol=0.0, atol=1e-9)
+        np.testing.assert_allclose(
+            I * (plant.v[0] - v_start) / T,
+            tau[0] - pt.dry[0] - pt.viscous[0] - pt.tau_d[0],
+            rtol=0.0,
+            atol=1e-9,
+        )
         assert pt.tau_d[0] == 0.0

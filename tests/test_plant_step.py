@@ -4,20 +4,23 @@ import dataclasses
 
 import numpy as np
 import pytest
+from test_robots import SCENARIO, _urdf
 
 from tdetsm_cli import load_scenario, simulate
 from tdetsm_cli.errors import ScenarioError, SimulationDiverged
 from tdetsm_cli.eventplant import RK4_LIMIT, viscous_rate
 from tdetsm_cli.robots import load_robot
 
-from test_robots import SCENARIO, _urdf
-
 # a light wrist about z: I = izz + m d^2 = 1e-4 + 0.01 * 0.1^2 = 2e-4 kg m^2 (xArm7's joint 7
 # has 1.4e-4 kg m^2 and a URDF damping of 2 N m s/rad)
-LINK = ('<link name="l1"><inertial><mass value="0.01"/><origin xyz="0.1 0 0"/>'
-        '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>')
-JOINT = ('<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>'
-         '<limit lower="-1" upper="1" effort="10" velocity="2"/><dynamics damping="{b}"/></joint>')
+LINK = (
+    '<link name="l1"><inertial><mass value="0.01"/><origin xyz="0.1 0 0"/>'
+    '<inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial></link>'
+)
+JOINT = (
+    '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>'
+    '<limit lower="-1" upper="1" effort="10" velocity="2"/><dynamics damping="{b}"/></joint>'
+)
 INERTIA = 2e-4
 
 
@@ -37,7 +40,9 @@ def test_viscous_rate_is_b_over_i_for_one_joint(tmp_path):
     assert viscous_rate(robot, np.zeros(1), np.zeros((3, 1))) == (0.0, -1)
 
 
-@pytest.mark.parametrize("damping, substeps", [(0.004, 1), (0.2, 1), (0.4, 2), (2.0, 10), (2.01, 11)])
+@pytest.mark.parametrize(
+    "damping, substeps", [(0.004, 1), (0.2, 1), (0.4, 2), (2.0, 10), (2.01, 11)]
+)
 def test_auto_step_keeps_h_times_the_rate_at_most_one(tmp_path, damping, substeps):
     """r = B / I; k = ceil(L r) RK4 steps per control period L = 1 ms."""
     sc = load_scenario(_arm(tmp_path, damping))

@@ -3,20 +3,26 @@ as a valid, non-empty PNG or PDF."""
 
 import numpy as np
 import pytest
+from test_batchrun import SMALL, write
+from test_cli import tdetsm
 
 from tdetsm_cli import load_scenario, plots, simulate
 from tdetsm_cli.batchfile import Run
 from tdetsm_cli.saved import save_run
 
-from test_batchrun import SMALL, write
-from test_cli import tdetsm
-
 
 def saved(tmp_path, name, controller, over, label):
     sc = load_scenario(name, over)
     res = simulate(sc, controller)
-    run = Run(run_id=label, scenario=name, path=str(sc.path), controller=controller,
-              seed=sc.seed, params={}, overrides=dict(over, **{"run.seed": sc.seed}))
+    run = Run(
+        run_id=label,
+        scenario=name,
+        path=str(sc.path),
+        controller=controller,
+        seed=sc.seed,
+        params={},
+        overrides=dict(over, **{"run.seed": sc.seed}),
+    )
     return save_run(tmp_path / label, sc, res, run), res
 
 
@@ -25,8 +31,13 @@ def puma_runs(tmp_path_factory):
     """The PUMA with and without a payload (Figs. 18-19), 1.5 s."""
     tmp = tmp_path_factory.mktemp("puma")
     a, ra = saved(tmp, "puma", "tsm", {"run.duration": 1.5, "startup.hold": 0.3}, "light")
-    b, rb = saved(tmp, "puma", "tsm", {"run.duration": 1.5, "startup.hold": 0.3,
-                                       "robot.payload": 2.15}, "heavy")
+    b, rb = saved(
+        tmp,
+        "puma",
+        "tsm",
+        {"run.duration": 1.5, "startup.hold": 0.3, "robot.payload": 2.15},
+        "heavy",
+    )
     return [a, b], [ra, rb]
 
 
@@ -58,10 +69,14 @@ def test_tde_figure_has_the_three_rows_of_figs_3_and_5(puma_runs):
 
 
 def test_tracking_of_an_end_effector_scenario_shows_the_path(tmp_path):
-    folder, res = saved(tmp_path, "scara-circle", "tsm", {"run.duration": 1.0, "startup.hold": 0.2}, "c")
+    folder, _res = saved(
+        tmp_path, "scara-circle", "tsm", {"run.duration": 1.0, "startup.hold": 0.2}, "c"
+    )
     fig = plots.figure([folder], "tracking")
     path_ax = fig.axes[-1]
-    assert len(fig.axes) == 3 and path_ax.get_xlabel() == "X (mm)" and path_ax.get_ylabel() == "Y (mm)"
+    assert (
+        len(fig.axes) == 3 and path_ax.get_xlabel() == "X (mm)" and path_ax.get_ylabel() == "Y (mm)"
+    )
     assert fig.axes[0].get_ylabel() == "q1 (deg)"
     assert legend_texts(path_ax) == ["tsm", "desired"]
     # the desired path is on the circle of scenarios/scara-circle.toml (radius 100 mm)
@@ -79,7 +94,10 @@ def test_images_are_valid_files(puma_runs, tmp_path, suffix, magic):
 
 def test_sweep_and_batch_figures_from_a_batch_folder(tmp_path):
     folder = tmp_path / "res"
-    assert tdetsm("batch", str(write(tmp_path, SMALL)), "--out", str(folder), cwd=tmp_path).returncode == 0
+    assert (
+        tdetsm("batch", str(write(tmp_path, SMALL)), "--out", str(folder), cwd=tmp_path).returncode
+        == 0
+    )
     fig = plots.figure([folder], "sweep")
     ax = fig.axes[0]
     assert ax.get_xlabel() == "gamma" and ax.get_ylabel() == "RMS q1 (1e-3 deg)"
@@ -97,8 +115,9 @@ def test_plot_and_compare_commands_write_images(tmp_path, puma_runs):
     out = tdetsm("plot", str(puma_runs[0][0]), "--kind", "torque", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().endswith("torque.png")
-    out = tdetsm("compare", "sim-two", "--duration", "0.5", "--plot", str(tmp_path / "cmp.pdf"),
-                 cwd=tmp_path)
+    out = tdetsm(
+        "compare", "sim-two", "--duration", "0.5", "--plot", str(tmp_path / "cmp.pdf"), cwd=tmp_path
+    )
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "cmp.pdf").read_bytes().startswith(b"%PDF")
     bad = tdetsm("plot", str(tmp_path), "--kind", "error", cwd=tmp_path)

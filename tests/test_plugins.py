@@ -10,13 +10,12 @@ import textwrap
 
 import numpy as np
 import pytest
+from test_cli import ENV, tdetsm
 
 from tdetsm_cli import compiled, load_scenario, simulate
-from tdetsm_cli.controllers import Gains, TDEController, gains_for
+from tdetsm_cli.controllers import TDEController
 from tdetsm_cli.errors import PluginError, ScenarioError
 from tdetsm_cli.simulation import Prepared, drive, periods
-
-from test_cli import ENV, tdetsm
 
 SHORT = {"run.duration": 1.0, "startup.hold": 0.2}
 
@@ -85,14 +84,29 @@ def test_the_python_controller_as_a_plugin_is_the_compiled_run_bit_for_bit(plugi
     """Eq. (13) in Python, stepped over the compiled plant, equals the all-compiled run in
     every logged array: the same loop on both sides of the boundary, and the Python
     controller's arithmetic is the compiled controller's (libm's pow on both)."""
-    for name, over in (("sim-two", {"run.duration": 2.0}), ("puma", {"run.duration": 1.0}),
-                       ("scara-circle", {"run.duration": 0.3})):
+    for name, over in (
+        ("sim-two", {"run.duration": 2.0}),
+        ("puma", {"run.duration": 1.0}),
+        ("scara-circle", {"run.duration": 0.3}),
+    ):
         sc = load_scenario(name, over)
         whole = simulate(sc, "tsm")
         plug = simulate(sc, f"{plugin_file}:Wrapped")
         assert (whole.engine, plug.engine) == ("compiled", "compiled-plant")
-        for key in ("q", "qd", "y", "tau_cmd", "tau", "soft", "hard", "saturated", "n_hat",
-                    "injection", "correction", "s"):
+        for key in (
+            "q",
+            "qd",
+            "y",
+            "tau_cmd",
+            "tau",
+            "soft",
+            "hard",
+            "saturated",
+            "n_hat",
+            "injection",
+            "correction",
+            "s",
+        ):
             assert np.array_equal(getattr(whole, key), getattr(plug, key)), (name, key)
 
 
@@ -146,14 +160,18 @@ def test_drive_over_the_compiled_loop_is_the_closed_loop_bit_for_bit():
 class _Law:
     """A PD law of numpy arrays; its variants below are the ways a plug-in returns a torque
     and keeps its terms that the C++ driver must read as the Python one does."""
+
     def __init__(self, n, after=None):
         self.k, self.after = 0, after
+
     def reset(self, y0, tau0):
         self.y1 = y0.copy()
+
     def torque(self, y, q_d, qd_d):
         tau = 900.0 * (q_d - y) + 60.0 * (qd_d - (y - self.y1) / 1e-3)
         self.y1, self.k = y.copy(), self.k + 1
         return tau
+
     def step(self, y, q_d, qd_d, qdd_d, tau_prev):
         tau = self.torque(y, q_d, qd_d)
         self.n_hat, self.s = tau_prev.copy(), (q_d - y)[::-1]  # a float64 view with a stride
@@ -179,21 +197,36 @@ class _Fails(_Law):
     def __init__(self, n, how):
         super().__init__(n)
         self.how = how
+
     def step(self, y, q_d, qd_d, qdd_d, tau_prev):
         tau = self.torque(y, q_d, qd_d)
         if self.k < 30:
             return tau
-        return {"raise": lambda: 1 / 0, "shape": lambda: np.zeros((len(y), 1)),
-                "scalar": lambda: 3.0, "text": lambda: "torque", "none": lambda: None,
-                "nan": lambda: tau * np.nan}[self.how]()
+        return {
+            "raise": lambda: 1 / 0,
+            "shape": lambda: np.zeros((len(y), 1)),
+            "scalar": lambda: 3.0,
+            "text": lambda: "torque",
+            "none": lambda: None,
+            "nan": lambda: tau * np.nan,
+        }[self.how]()
 
 
-@pytest.mark.parametrize("make", [
-    lambda n, g: TDEController(g), lambda n, g: compiled.tde_controller(g),
-    lambda n, g: _Law(n), lambda n, g: _Law(n, after=50), lambda n, g: _AsList(n),
-    lambda n, g: _Float32Strided(n), *(
-        (lambda how: lambda n, g: _Fails(n, how))(how)
-        for how in ("raise", "shape", "scalar", "text", "none", "nan"))])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda n, g: TDEController(g),
+        lambda n, g: compiled.tde_controller(g),
+        lambda n, g: _Law(n),
+        lambda n, g: _Law(n, after=50),
+        lambda n, g: _AsList(n),
+        lambda n, g: _Float32Strided(n),
+        *(
+            (lambda how: lambda n, g: _Fails(n, how))(how)
+            for how in ("raise", "shape", "scalar", "text", "none", "nan")
+        ),
+    ],
+)
 def test_the_compiled_driver_is_the_python_driver_bit_for_bit(make):
     """_core.Loop.drive (C++) and simulation.periods (Python), each over a compiled loop of its
     own: the same periods, torques, logs and logged terms to the bit, the same failure."""
@@ -302,14 +335,18 @@ def test_plugin_options_come_from_the_control_options_table(plugin_file, tmp_pat
 
 def _needs_phi(tmp_path):
     f = tmp_path / "needs_phi.py"
-    f.write_text("class Law:\n    def __init__(self, n, phi): pass\n"
-                 "    def reset(self, y0, tau0): pass\n    def step(self, *a): return a[0] * 0\n")
+    f.write_text(
+        "class Law:\n    def __init__(self, n, phi): pass\n"
+        "    def reset(self, y0, tau0): pass\n    def step(self, *a): return a[0] * 0\n"
+    )
     return f"{f}:Law"
 
 
 def test_a_plugin_failing_in_its_run_is_named(plugin_file):
     sc = load_scenario("sim-two", SHORT)
-    with pytest.raises(PluginError, match=r"Raises'.*step raised at t = .* RuntimeError: my law broke"):
+    with pytest.raises(
+        PluginError, match=r"Raises'.*step raised at t = .* RuntimeError: my law broke"
+    ):
         simulate(sc, f"{plugin_file}:Raises")
     with pytest.raises(PluginError, match=r"WrongShape'.*shape \(3,\).*expected \(2,\)"):
         simulate(sc, f"{plugin_file}:WrongShape")
@@ -317,20 +354,34 @@ def test_a_plugin_failing_in_its_run_is_named(plugin_file):
         simulate(sc, f"{plugin_file}:ReturnsNaN")
 
 
-@pytest.mark.parametrize("spec, says", [
-    ("{dir}/nowhere.py:Law", "no file"),
-    ("{file}:Missing", "no Missing in"),
-    ("{file}:NoStep", "does not meet the controller protocol: no method step"),
-    ("no_such_module_here:Law", "cannot import no_such_module_here"),
-    ("pid", "unknown controller 'pid'"),
-    ("{file}:WrongShape", "shape (3,)"),
-    ("{file}:ReturnsNaN", "not finite"),
-])
-def test_a_bad_controller_spec_is_one_line_exit_2_nothing_written(plugin_file, tmp_path, spec, says):
+@pytest.mark.parametrize(
+    "spec, says",
+    [
+        ("{dir}/nowhere.py:Law", "no file"),
+        ("{file}:Missing", "no Missing in"),
+        ("{file}:NoStep", "does not meet the controller protocol: no method step"),
+        ("no_such_module_here:Law", "cannot import no_such_module_here"),
+        ("pid", "unknown controller 'pid'"),
+        ("{file}:WrongShape", "shape (3,)"),
+        ("{file}:ReturnsNaN", "not finite"),
+    ],
+)
+def test_a_bad_controller_spec_is_one_line_exit_2_nothing_written(
+    plugin_file, tmp_path, spec, says
+):
     spec = spec.format(dir=tmp_path, file=plugin_file)
     out_dir = tmp_path / "out"
-    out = tdetsm("run", "sim-two", "--duration", "0.2", "--controller", spec, "--out",
-                 str(out_dir), cwd=tmp_path)
+    out = tdetsm(
+        "run",
+        "sim-two",
+        "--duration",
+        "0.2",
+        "--controller",
+        spec,
+        "--out",
+        str(out_dir),
+        cwd=tmp_path,
+    )
     assert out.returncode == 2, out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and spec in lines[0] and says in lines[0], out.stderr
@@ -338,8 +389,16 @@ def test_a_bad_controller_spec_is_one_line_exit_2_nothing_written(plugin_file, t
 
 
 def test_compare_prints_the_other_rows_when_a_plugin_fails(plugin_file, tmp_path):
-    out = tdetsm("compare", "sim-two", "--duration", "0.5", "--json", "--controllers",
-                 f"hsia,tsm,{plugin_file}:Raises", cwd=tmp_path)
+    out = tdetsm(
+        "compare",
+        "sim-two",
+        "--duration",
+        "0.5",
+        "--json",
+        "--controllers",
+        f"hsia,tsm,{plugin_file}:Raises",
+        cwd=tmp_path,
+    )
     assert out.returncode == 2
     rows = {r["controller"]: r for r in json.loads(out.stdout)["rows"]}
     assert rows["hsia"]["status"] == rows["tsm"]["status"] == "ok"
@@ -350,14 +409,16 @@ def test_compare_prints_the_other_rows_when_a_plugin_fails(plugin_file, tmp_path
 
 def test_the_worked_example_runs_compares_and_sweeps_from_the_cli(tmp_path):
     from pathlib import Path
+
     example = Path(__file__).parents[1] / "docs" / "examples" / "boundary_layer.py"
     spec = f"{example}:BoundaryLayerTDE"
     run = tdetsm("run", "sim-two", "--duration", "1", "--json", "-c", spec, cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     rep = json.loads(run.stdout)
     assert rep["rows"][0]["engine"] == "compiled-plant" and rep["rows"][0]["status"] == "ok"
-    sweep = tdetsm("sweep", "sim-two", "--duration", "1", "--beta", "5,20", "--json", "-c", spec,
-                   cwd=tmp_path)
+    sweep = tdetsm(
+        "sweep", "sim-two", "--duration", "1", "--beta", "5,20", "--json", "-c", spec, cwd=tmp_path
+    )
     assert sweep.returncode == 0, sweep.stderr
 
 
@@ -375,11 +436,17 @@ def test_an_installed_plugin_is_listed_and_runs_by_name(tmp_path, plugin_file):
     import subprocess
     import sys
     from pathlib import Path
+
     exe = str(Path(sys.executable).with_name("tdetsm"))
     listed = subprocess.run([exe, "list"], capture_output=True, text=True, env=env, cwd=tmp_path)
     assert "wrapped" in listed.stdout and "mylaws:Wrapped" in listed.stdout, listed.stderr
-    ran = subprocess.run([exe, "run", "sim-two", "--duration", "0.2", "--json", "-c", "wrapped"],
-                         capture_output=True, text=True, env=env, cwd=tmp_path)
+    ran = subprocess.run(
+        [exe, "run", "sim-two", "--duration", "0.2", "--json", "-c", "wrapped"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+    )
     assert ran.returncode == 0, ran.stderr
     assert json.loads(ran.stdout)["rows"][0]["engine"] == "compiled-plant"
 
@@ -391,8 +458,11 @@ def test_an_installed_plugin_is_listed_and_runs_by_name(tmp_path, plugin_file):
 def test_shape_and_dtype_errors_name_the_argument():
     sc = load_scenario("puma", {"run.duration": 0.1})
     plant = compiled.plant(sc)
-    with pytest.raises(ValueError, match=r"Plant.advance: tau: expected a C-contiguous float64 "
-                                         r"array of shape \(any, 3\), got float64 array of shape \(4, 2\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"Plant.advance: tau: expected a C-contiguous float64 "
+        r"array of shape \(any, 3\), got float64 array of shape \(4, 2\)",
+    ):
         plant.advance(np.zeros((4, 2)))
     with pytest.raises(ValueError, match=r"tau: .* got float32"):
         plant.advance(np.zeros((4, 3), dtype=np.float32))
@@ -408,9 +478,21 @@ def test_shape_and_dtype_errors_name_the_argument():
     with pytest.raises(ValueError, match=r"Plant: joint_type: code 9 of joint 1"):
         compiled._core.Plant(**dict(arrays, joint_type=np.array([9, 0, 0], dtype=np.int32)))
     p = Prepared(sc, "tsm", None)
-    with pytest.raises(ValueError, match=r"Loop: q_des: expected .* shape \(1101, 3\), got float64 array of shape \(1100, 3\)"):
-        compiled._core.Loop(plant, p.t, p.reference[0][:-1], *p.reference[1:], np.zeros(3), None,
-                            np.zeros(3), np.full(3, np.inf), 1.0)
+    with pytest.raises(
+        ValueError,
+        match=r"Loop: q_des: expected .* shape \(1101, 3\), got float64 array of shape \(1100, 3\)",
+    ):
+        compiled._core.Loop(
+            plant,
+            p.t,
+            p.reference[0][:-1],
+            *p.reference[1:],
+            np.zeros(3),
+            None,
+            np.zeros(3),
+            np.full(3, np.inf),
+            1.0,
+        )
     with pytest.raises(ValueError, match=r"TDEController.step: q_d: expected .* shape \(3,\)"):
         c = compiled.tde_controller(p.gains)
         c.reset(np.zeros(3))
@@ -442,15 +524,18 @@ def test_the_compiled_sensor_is_the_python_sensor():
 
 def test_every_result_records_its_engine_and_workers(plugin_file, tmp_path):
     """Results, saved runs and --json rows say which engine and which kind of worker ran them."""
-    out = tdetsm("run", "sim-two", "--duration", "0.2", "--out", str(tmp_path / "r"), "--json",
-                 cwd=tmp_path)
+    out = tdetsm(
+        "run", "sim-two", "--duration", "0.2", "--out", str(tmp_path / "r"), "--json", cwd=tmp_path
+    )
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["rows"][0]["engine"] == "compiled"
     meta = json.loads((tmp_path / "r" / "run.json").read_text())
     assert (meta["engine"], meta["workers"]) == ("compiled", "main")
-    moreau = load_scenario("sim-two", {"run.duration": 0.2, "plant.integrator": "moreau",
-                                       "plant.step": 1e-4})
+    moreau = load_scenario(
+        "sim-two", {"run.duration": 0.2, "plant.integrator": "moreau", "plant.step": 1e-4}
+    )
     from tdetsm_cli.engines import simulate_batch
+
     got = simulate_batch([(moreau, "tsm", 1), (moreau, "tsm", 2)], threads=2)
     assert [(r.engine, r.workers) for r in got] == [("python", "processes")] * 2
     alone = simulate(moreau, "tsm", seed=2)  # the same numbers on any workers

@@ -45,8 +45,9 @@ def test_continuous_joints_become_revolute_over_four_turns():
     ref = pin.buildModelFromUrdf(str(kinova.urdf))
     q = np.linspace(-1.0, 1.2, 6)
     v = np.linspace(0.3, -0.4, 6)
-    q_ref = np.concatenate([[math.cos(x), math.sin(x)] if ref.joints[i + 1].nq == 2 else [x]
-                            for i, x in enumerate(q)])
+    q_ref = np.concatenate(
+        [[math.cos(x), math.sin(x)] if ref.joints[i + 1].nq == 2 else [x] for i, x in enumerate(q)]
+    )
     a = pin.aba(kinova.model, kinova.model.createData(), q, v, np.ones(6))
     ref.gravity.linear = kinova.model.gravity.linear
     a_ref = pin.aba(ref, ref.createData(), q_ref, v, np.ones(6))
@@ -65,15 +66,21 @@ def _urdf(body: str) -> str:
     return f'<?xml version="1.0"?>\n<robot name="t">\n<link name="base"/>\n{body}\n</robot>\n'
 
 
-LINK = ('<link name="l1"><inertial><mass value="{m}"/><origin xyz="0.1 0 0"/>'
-        '<inertia ixx="{i}" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
-        '<visual><geometry><mesh filename="package://nowhere/meshes/l1.stl"/></geometry></visual></link>')
-JOINT = ('<joint name="j1" type="{t}"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>'
-         '<limit lower="-1" upper="1" effort="10" velocity="2"/>'
-         '<dynamics damping="0.4" friction="0.7"/></joint>')
+LINK = (
+    '<link name="l1"><inertial><mass value="{m}"/><origin xyz="0.1 0 0"/>'
+    '<inertia ixx="{i}" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>'
+    '<visual><geometry><mesh filename="package://nowhere/meshes/l1.stl"/></geometry></visual></link>'
+)
+JOINT = (
+    '<joint name="j1" type="{t}"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>'
+    '<limit lower="-1" upper="1" effort="10" velocity="2"/>'
+    '<dynamics damping="0.4" friction="0.7"/></joint>'
+)
 
 
-def test_a_user_urdf_with_missing_meshes_loads_and_its_dynamics_tag_is_the_default_friction(tmp_path):
+def test_a_user_urdf_with_missing_meshes_loads_and_its_dynamics_tag_is_the_default_friction(
+    tmp_path,
+):
     path = tmp_path / "arm.urdf"
     path.write_text(_urdf(LINK.format(m=1.0, i=0.01) + JOINT.format(t="revolute")))
     r = load_robot(path)
@@ -86,12 +93,15 @@ def test_a_user_urdf_with_missing_meshes_loads_and_its_dynamics_tag_is_the_defau
     assert over.friction.coulomb[0] == 0.1 and over.friction.static[0] == 0.1
 
 
-@pytest.mark.parametrize("body,needle", [
-    (LINK.format(m=1.0, i=-0.01) + JOINT.format(t="revolute"), "not positive semi-definite"),
-    (LINK.format(m=1.0, i=0.01) + JOINT.format(t="floating"), "is floating"),
-    (LINK.format(m=1.0, i=0.01) + JOINT.format(t="fixed"), "no movable joint"),
-    ("<link name='l1'/>" + JOINT.format(t="revolute"), "not positive definite"),
-])
+@pytest.mark.parametrize(
+    "body,needle",
+    [
+        (LINK.format(m=1.0, i=-0.01) + JOINT.format(t="revolute"), "not positive semi-definite"),
+        (LINK.format(m=1.0, i=0.01) + JOINT.format(t="floating"), "is floating"),
+        (LINK.format(m=1.0, i=0.01) + JOINT.format(t="fixed"), "no movable joint"),
+        ("<link name='l1'/>" + JOINT.format(t="revolute"), "not positive definite"),
+    ],
+)
 def test_urdfs_that_cannot_be_simulated_are_named_with_the_cause(tmp_path, body, needle):
     path = tmp_path / "bad.urdf"
     path.write_text(_urdf(body))
@@ -148,9 +158,12 @@ def test_effort_scaled_friction_and_a_scenario_on_example_robot_data_arms(tmp_pa
 
 def test_a_bad_lock_in_a_scenario_names_the_key(tmp_path):
     path = tmp_path / "p.toml"
-    path.write_text(SCENARIO.format(urdf="panda", friction="", q="0").replace(
-        'urdf = "panda"', 'urdf = "panda"\nlock = ["no_such_joint"]'))
-    with pytest.raises(ScenarioError, match="robot.lock: .*no movable joint 'no_such_joint'"):
+    path.write_text(
+        SCENARIO.format(urdf="panda", friction="", q="0").replace(
+            'urdf = "panda"', 'urdf = "panda"\nlock = ["no_such_joint"]'
+        )
+    )
+    with pytest.raises(ScenarioError, match=r"robot.lock: .*no movable joint 'no_such_joint'"):
         load_scenario(path)
 
 

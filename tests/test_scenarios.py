@@ -56,7 +56,9 @@ def test_sim_two_has_the_papers_numbers():
     assert sc.duration == 30.0 and sc.robot.model.gravity.linear[2] == -9.8
     # Table 1 knots, degrees at the edge, radians inside
     q, qd, qdd = sc.trajectory.sample(np.array([0.0, 3.0, 9.0, 15.0, 21.0, 27.0, 30.0]))
-    np.testing.assert_allclose(np.degrees(q[:, 0]), [0, 30, -30, 30, -30, 30, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.degrees(q[:, 0]), [0, 30, -30, 30, -30, 30, 0], rtol=0, atol=1e-12
+    )
     assert np.all(qd == 0) and np.all(qdd == 0)
 
 
@@ -68,23 +70,38 @@ def test_minimal_file_loads_with_defaults(tmp_path):
     assert np.all(np.isfinite(sc.torque_limit))  # "urdf" by default
 
 
-@pytest.mark.parametrize("edit, key, rule", [
-    (("[control]", "[control]\nspeed = 3"), "control.speed", "unknown key"),
-    (("gamma = 0.4", "gamma = 1.5"), "control.gamma", "in [0, 1]"),
-    (("gamma = 0.4", "gamma = -0.1"), "control.gamma", "in [0, 1]"),
-    (("k_p = 100.0", "k_p = -1.0"), "control.k_p", ">= 0"),
-    (("m_bar = [0.4, 0.2]", "m_bar = [0.4, 0.0]"), "control.m_bar", "> 0"),
-    (("m_bar = [0.4, 0.2]", "m_bar = [0.4, 0.2, 0.1]"), "control.m_bar", "list of 2 numbers"),
-    (("k_d = 20.0", 'k_d = "20"'), "control.k_d", "must be a number or a list"),
-    (("[control]", "[plant]\nstep = 3e-4\n[control]"), "plant.step", "must divide"),
-    (("gravity = 9.8", 'gravity = "down"'), "robot.gravity", "must be a number"),
-    (('urdf = "planar_2dof"', 'urdf = "nope"'), "robot.urdf", "unknown robot"),
-    (('kind = "quintic"', 'kind = "spline"'), "trajectory.kind", "one of"),
-    (("times = [0.0, 1.0]", "times = [0.0, 0.0]"), "trajectory.times", "increase"),
-    (("[control]", "[friction]\ncoulomb = 5.0\nstatic = 4.0\n[control]"), "friction.static", ">= friction.coulomb"),
-    (("[control]", "[control]\ncontrollers = [\"hsia\", \"pid\"]"), "control.controllers", "unknown controller"),
-    (("[control]", "[run]\nduration = 0.0015\n[control]"), "run.duration", "whole number of control periods"),
-])
+@pytest.mark.parametrize(
+    "edit, key, rule",
+    [
+        (("[control]", "[control]\nspeed = 3"), "control.speed", "unknown key"),
+        (("gamma = 0.4", "gamma = 1.5"), "control.gamma", "in [0, 1]"),
+        (("gamma = 0.4", "gamma = -0.1"), "control.gamma", "in [0, 1]"),
+        (("k_p = 100.0", "k_p = -1.0"), "control.k_p", ">= 0"),
+        (("m_bar = [0.4, 0.2]", "m_bar = [0.4, 0.0]"), "control.m_bar", "> 0"),
+        (("m_bar = [0.4, 0.2]", "m_bar = [0.4, 0.2, 0.1]"), "control.m_bar", "list of 2 numbers"),
+        (("k_d = 20.0", 'k_d = "20"'), "control.k_d", "must be a number or a list"),
+        (("[control]", "[plant]\nstep = 3e-4\n[control]"), "plant.step", "must divide"),
+        (("gravity = 9.8", 'gravity = "down"'), "robot.gravity", "must be a number"),
+        (('urdf = "planar_2dof"', 'urdf = "nope"'), "robot.urdf", "unknown robot"),
+        (('kind = "quintic"', 'kind = "spline"'), "trajectory.kind", "one of"),
+        (("times = [0.0, 1.0]", "times = [0.0, 0.0]"), "trajectory.times", "increase"),
+        (
+            ("[control]", "[friction]\ncoulomb = 5.0\nstatic = 4.0\n[control]"),
+            "friction.static",
+            ">= friction.coulomb",
+        ),
+        (
+            ("[control]", '[control]\ncontrollers = ["hsia", "pid"]'),
+            "control.controllers",
+            "unknown controller",
+        ),
+        (
+            ("[control]", "[run]\nduration = 0.0015\n[control]"),
+            "run.duration",
+            "whole number of control periods",
+        ),
+    ],
+)
 def test_bad_values_are_refused_with_file_key_and_rule(tmp_path, edit, key, rule):
     old, new = edit
     assert old in SIM_TWO

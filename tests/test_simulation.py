@@ -109,8 +109,9 @@ def test_startup_hold_keeps_sag_out_of_the_trajectory_window():
 
 
 def test_saturation_is_applied_and_counted():
-    sc = load_scenario("sim-two", {"run.duration": 1.0, "startup.hold": 0.0,
-                                   "actuator.torque_limit": [20.0, 8.0]})
+    sc = load_scenario(
+        "sim-two", {"run.duration": 1.0, "startup.hold": 0.0, "actuator.torque_limit": [20.0, 8.0]}
+    )
     r = simulate(sc, "tsm")
     assert np.all(np.abs(r.tau) <= np.array([20.0, 8.0]))
     assert np.all(r.saturation_count() > 0)

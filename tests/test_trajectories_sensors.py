@@ -11,17 +11,27 @@ def central(f, t, dt):
     return (f(t + dt) - f(t - dt)) / (2 * dt)
 
 
-@pytest.mark.parametrize("traj", [
-    DecayingSine(amplitude=np.array([0.15]), period=5.0),
-    QuinticSegments(times=np.array([0.0, 3.0, 9.0, 15.0]),
-                    positions=np.radians(np.array([[0.0, 0.0], [30.0, -10.0], [-30.0, 20.0], [30.0, 0.0]]))),
-])
+@pytest.mark.parametrize(
+    "traj",
+    [
+        DecayingSine(amplitude=np.array([0.15]), period=5.0),
+        QuinticSegments(
+            times=np.array([0.0, 3.0, 9.0, 15.0]),
+            positions=np.radians(np.array([[0.0, 0.0], [30.0, -10.0], [-30.0, 20.0], [30.0, 0.0]])),
+        ),
+    ],
+)
 def test_velocity_and_acceleration_are_the_exact_derivatives(traj):
     """The analytic qd, qdd agree with central differences of q (error O(dt^2) ~ 1e-9 here)."""
     t = np.linspace(0.05, 14.95 if isinstance(traj, QuinticSegments) else 9.95, 3001)
     dt = 1e-5
-    q = lambda x: traj.sample(x)[0]
-    qd = lambda x: traj.sample(x)[1]
+
+    def q(x):
+        return traj.sample(x)[0]
+
+    def qd(x):
+        return traj.sample(x)[1]
+
     _, v, a = traj.sample(t)
     np.testing.assert_allclose(v, central(q, t, dt), rtol=0, atol=1e-7)
     np.testing.assert_allclose(a, central(qd, t, dt), rtol=0, atol=1e-6)
@@ -31,8 +41,9 @@ def test_decaying_sine_is_simulation_one():
     traj = DecayingSine(amplitude=np.array([0.15]), period=5.0)
     t = np.array([0.0, 1.0, 2.5, 7.3])
     w = 2 * np.pi / 5.0
-    np.testing.assert_allclose(traj.sample(t)[0][:, 0], 0.15 * (1 - np.exp(-w * t)) * np.sin(w * t),
-                               rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(
+        traj.sample(t)[0][:, 0], 0.15 * (1 - np.exp(-w * t)) * np.sin(w * t), rtol=1e-14, atol=1e-15
+    )
     # before t = 0 (a hold phase) it rests at its start
     q, v, a = traj.sample(np.array([-0.5]))
     assert q[0, 0] == 0.0 and v[0, 0] == 0.0 and a[0, 0] == 0.0

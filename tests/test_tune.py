@@ -1,39 +1,47 @@
 """The paper's design guideline as `tdetsm tune` (Section 4.4), and `track` on every robot."""
 
-import os
 import ast
 import json
+import os
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cli import tdetsm
 
 from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli import tune as tuning
 from tdetsm_cli.robots import known_robots
 from tdetsm_cli.simulation import SimulationResult
-from tdetsm_cli import tune as tuning
-
-from test_cli import tdetsm
 
 PANDA = {"robot.urdf": "panda", "robot.lock": ["panda_finger_joint1", "panda_finger_joint2"]}
 # a tuning is some 40 runs per robot: minutes with the compiled core, an hour without it
-needs_core = pytest.mark.skipif(os.environ.get("TDETSM_ENGINE", "").lower() == "python",
-                                reason="tuning runs need the compiled core (too slow in Python)")
+needs_core = pytest.mark.skipif(
+    os.environ.get("TDETSM_ENGINE", "").lower() == "python",
+    reason="tuning runs need the compiled core (too slow in Python)",
+)
 
 
 @pytest.fixture(scope="module")
 def tuned():
-    return {"puma": tuning.tune("puma"), "ur5": tuning.tune("track", {"robot.urdf": "ur5"}),
-            "panda": tuning.tune("track", PANDA)}
+    return {
+        "puma": tuning.tune("puma"),
+        "ur5": tuning.tune("track", {"robot.urdf": "ur5"}),
+        "panda": tuning.tune("track", PANDA),
+    }
 
 
 def test_tuning_never_looks_at_the_model():
     """The boundary: the tuner imports no dynamics library and reads no inertia; it sees the
     runs' torques and errors and the actuators' effort limits only."""
     tree = ast.parse(Path(tuning.__file__).read_text())
-    imported = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-    imported |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    imported = {
+        a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names
+    }
+    imported |= {
+        n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module
+    }
     assert "pinocchio" not in imported
     attrs = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
     assert not attrs & {"model", "inertias", "crba", "mass_matrix", "armature"}
@@ -70,8 +78,18 @@ def test_tuned_proposed_control_beats_hsia_with_the_same_gains(tuned, robot):
 
 @needs_core
 def test_tune_command_prints_gains_and_writes_a_scenario(tmp_path):
-    out = tdetsm("tune", "puma", "--wn", "12", "--zeta", "0.9", "--write", str(tmp_path / "p.toml"),
-                 "--json", cwd=tmp_path)
+    out = tdetsm(
+        "tune",
+        "puma",
+        "--wn",
+        "12",
+        "--zeta",
+        "0.9",
+        "--write",
+        str(tmp_path / "p.toml"),
+        "--json",
+        cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stderr
     rep = json.loads(out.stdout)
     assert rep["k_p"] == pytest.approx(144.0) and rep["k_d"] == pytest.approx(21.6)
@@ -108,6 +126,7 @@ def test_one_second_of_track_on_every_robot(robot):
 @needs_core
 def test_a_robot_without_tuned_gains_is_told_to_tune(tmp_path):
     from test_robots import JOINT, LINK, _urdf
+
     path = tmp_path / "arm.urdf"
     path.write_text(_urdf(LINK.format(m=1.0, i=0.01) + JOINT.format(t="revolute")))
     out = tdetsm("run", "track", "--robot", str(path), cwd=tmp_path)
@@ -120,7 +139,9 @@ def test_a_robot_without_tuned_gains_is_told_to_tune(tmp_path):
 def test_tune_refuses_a_write_it_could_not_do_before_tuning(tmp_path):
     """--write into a folder that does not exist is one line and exit 2, at once (the tuning
     would take minutes first), and nothing is written."""
-    out = tdetsm("tune", "single_arm", "--write", str(tmp_path / "missing" / "x.toml"), cwd=tmp_path)
+    out = tdetsm(
+        "tune", "single_arm", "--write", str(tmp_path / "missing" / "x.toml"), cwd=tmp_path
+    )
     assert out.returncode == 2 and "--write" in out.stderr and "Traceback" not in out.stderr
     assert not (tmp_path / "missing").exists()
     out = tdetsm("tune", "ur55", cwd=tmp_path)

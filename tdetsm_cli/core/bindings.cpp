@@ -41,23 +41,29 @@ std::string shape_text(const std::vector<long>& shape, const char* free_name = "
 }
 
 std::string dtype_text(nb::dlpack::dtype d) {
-  const char* kind = d.code == (uint8_t) nb::dlpack::dtype_code::Float  ? "float"
-                     : d.code == (uint8_t) nb::dlpack::dtype_code::Int  ? "int"
-                     : d.code == (uint8_t) nb::dlpack::dtype_code::UInt ? "uint"
-                     : d.code == (uint8_t) nb::dlpack::dtype_code::Bool ? "bool"
-                                                                        : "other";
-  return d.code == (uint8_t) nb::dlpack::dtype_code::Bool ? std::string("bool")
-                                                          : kind + std::to_string(d.bits);
+  const char* kind = d.code == (uint8_t)nb::dlpack::dtype_code::Float  ? "float"
+                     : d.code == (uint8_t)nb::dlpack::dtype_code::Int  ? "int"
+                     : d.code == (uint8_t)nb::dlpack::dtype_code::UInt ? "uint"
+                     : d.code == (uint8_t)nb::dlpack::dtype_code::Bool ? "bool"
+                                                                       : "other";
+  return d.code == (uint8_t)nb::dlpack::dtype_code::Bool ? std::string("bool")
+                                                         : kind + std::to_string(d.bits);
 }
 
 template <class T>
 const char* dtype_name();
 template <>
-const char* dtype_name<double>() { return "float64"; }
+const char* dtype_name<double>() {
+  return "float64";
+}
 template <>
-const char* dtype_name<int32_t>() { return "int32"; }
+const char* dtype_name<int32_t>() {
+  return "int32";
+}
 template <>
-const char* dtype_name<bool>() { return "bool"; }
+const char* dtype_name<bool>() {
+  return "bool";
+}
 
 // The data of `a`, checked: dtype T, C order, the given shape (ANY: free; the free size is
 // returned in *free_size).  Raises ValueError "fn: name: expected ..., got ...".
@@ -65,7 +71,7 @@ template <class T>
 const T* check(const In& a, const char* fn, const char* name, const std::vector<long>& shape,
                long* free_size = nullptr) {
   std::vector<long> got;
-  for (size_t i = 0; i < a.ndim(); ++i) got.push_back((long) a.shape(i));
+  for (size_t i = 0; i < a.ndim(); ++i) got.push_back((long)a.shape(i));
   bool shaped = got.size() == shape.size();
   for (size_t i = 0; shaped && i < shape.size(); ++i) {
     if (shape[i] == ANY) {
@@ -94,7 +100,7 @@ template <class T>
 std::vector<T> vec(const In& a, const char* fn, const char* name, const std::vector<long>& shape) {
   long size = 1;
   const T* p = check<T>(a, fn, name, shape);
-  for (size_t i = 0; i < a.ndim(); ++i) size *= (long) a.shape(i);
+  for (size_t i = 0; i < a.ndim(); ++i) size *= (long)a.shape(i);
   return std::vector<T>(p, p + size);
 }
 
@@ -124,8 +130,9 @@ tdetsm::PlantSpec plant_spec(const In& joint_type, const In& parent, const In& a
   long n = 0;
   check<int32_t>(joint_type, fn, "joint_type", {ANY}, &n);
   if (n < 1 || n > MAXJ)
-    throw nb::value_error(("Plant: joint_type: 1 to " + std::to_string(MAXJ) +
-                           " joints, got " + std::to_string(n)).c_str());
+    throw nb::value_error(
+        ("Plant: joint_type: 1 to " + std::to_string(MAXJ) + " joints, got " + std::to_string(n))
+            .c_str());
   long T = 0;
   check<int32_t>(term_kind, fn, "term_kind", {ANY}, &T);
   s.n = int(n);
@@ -209,18 +216,19 @@ nb::object caught(nb::python_error& e) {
   return nb::borrow(e.value());
 }
 
-nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des,
-               nb::list qdd_des, nb::object y, nb::object tau_prev, bool profile) {
+nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des, nb::list qdd_des,
+               nb::object y, nb::object tau_prev, bool profile) {
   using clock = std::chrono::steady_clock;
   const long n = l.n;
   const long K = l.K;
-  if ((long) nb::len(q_des) != K || (long) nb::len(qd_des) != K || (long) nb::len(qdd_des) != K)
-    throw nb::value_error(("Loop.drive: q_des, qd_des, qdd_des: expected " + std::to_string(K) +
-                           " rows each").c_str());
+  if ((long)nb::len(q_des) != K || (long)nb::len(qd_des) != K || (long)nb::len(qdd_des) != K)
+    throw nb::value_error(
+        ("Loop.drive: q_des, qd_des, qdd_des: expected " + std::to_string(K) + " rows each")
+            .c_str());
   nb::module_ np = nb::module_::import_("numpy");
   nb::object empty = np.attr("empty"), asarray = np.attr("asarray"), size = nb::int_(n);
   nb::object float64 = np.attr("float64"), ndarray_type = np.attr("ndarray");
-  PyTypeObject* ndarray = (PyTypeObject*) ndarray_type.ptr();
+  PyTypeObject* ndarray = (PyTypeObject*)ndarray_type.ptr();
   nb::object step = ctrl.attr("step");
   static const char* names[4] = {"n_hat", "injection", "correction", "s"};
   std::vector<double> terms[4];
@@ -248,7 +256,7 @@ nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des
         converted = asarray(torque, "dtype"_a = float64);
       } catch (nb::python_error& e) {
         caught(e);
-        failure = nb::make_tuple("type", nb::handle((PyObject*) Py_TYPE(got)).attr("__name__"));
+        failure = nb::make_tuple("type", nb::handle((PyObject*)Py_TYPE(got)).attr("__name__"));
         break;
       }
       if (read_vector(converted.ptr(), ndarray, n, cmd) != 1) {
@@ -278,7 +286,7 @@ nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des
   nb::dict d, logs;
   const long periods = l.k - k0;
   for (int j = 0; j < 4; ++j)
-    if (logged[j] && (long) terms[j].size() == periods * n)
+    if (logged[j] && (long)terms[j].size() == periods * n)
       logs[names[j]] = out<double>(terms[j].data(), periods, n);
   d["periods"] = periods;
   d["terms"] = logs;
@@ -303,159 +311,170 @@ NB_MODULE(_core, m) {
   m.attr("TERM_KINDS") = kinds;
   m.attr("MAXJ") = MAXJ;
 
-  nb::class_<tdetsm::Plant>(m, "Plant",
+  nb::class_<tdetsm::Plant>(
+      m, "Plant",
       "The arm under friction and disturbance, RK4 between stick/slip events (eventplant.py).\n\n"
       "Arrays of n joints and T disturbance terms: joint_type, parent (n,) int32; axis (n, 3);\n"
       "placement (n, 12); inertia (n, 13); armature (n,); gravity (3,); viscous, coulomb,\n"
       "static, stribeck_velocity (n,); term_kind (T,) int32; term_a, term_b (T, n); term_f,\n"
       "term_phi (T,).  h: the step, s; substeps: steps per control period.")
-      .def("__init__",
-           [](tdetsm::Plant* self, const In& joint_type, const In& parent, const In& axis,
-              const In& placement, const In& inertia, const In& armature, const In& gravity,
-              const In& viscous, const In& coulomb, const In& static_,
-              const In& stribeck_velocity, const In& term_kind, const In& term_a,
-              const In& term_b, const In& term_f, const In& term_phi, double h, int substeps) {
-             auto spec = plant_spec(joint_type, parent, axis, placement, inertia, armature,
-                                    gravity, viscous, coulomb, static_, stribeck_velocity,
-                                    term_kind, term_a, term_b, term_f, term_phi, h, substeps);
-             try {
-               new (self) tdetsm::Plant(spec);
-             } catch (const std::invalid_argument& e) {
-               throw nb::value_error((std::string("Plant: ") + e.what()).c_str());
-             }
-           },
-           "joint_type"_a, "parent"_a, "axis"_a, "placement"_a, "inertia"_a, "armature"_a,
-           "gravity"_a, "viscous"_a, "coulomb"_a, "static"_a, "stribeck_velocity"_a,
-           "term_kind"_a, "term_a"_a, "term_b"_a, "term_f"_a, "term_phi"_a, "h"_a,
-           "substeps"_a)
-      .def("copy", [](const tdetsm::Plant& p) { return new tdetsm::Plant(p); },
-           "A new plant of the same arm in the same state.")
+      .def(
+          "__init__",
+          [](tdetsm::Plant* self, const In& joint_type, const In& parent, const In& axis,
+             const In& placement, const In& inertia, const In& armature, const In& gravity,
+             const In& viscous, const In& coulomb, const In& static_, const In& stribeck_velocity,
+             const In& term_kind, const In& term_a, const In& term_b, const In& term_f,
+             const In& term_phi, double h, int substeps) {
+            auto spec = plant_spec(joint_type, parent, axis, placement, inertia, armature, gravity,
+                                   viscous, coulomb, static_, stribeck_velocity, term_kind, term_a,
+                                   term_b, term_f, term_phi, h, substeps);
+            try {
+              new (self) tdetsm::Plant(spec);
+            } catch (const std::invalid_argument& e) {
+              throw nb::value_error((std::string("Plant: ") + e.what()).c_str());
+            }
+          },
+          "joint_type"_a, "parent"_a, "axis"_a, "placement"_a, "inertia"_a, "armature"_a,
+          "gravity"_a, "viscous"_a, "coulomb"_a, "static"_a, "stribeck_velocity"_a, "term_kind"_a,
+          "term_a"_a, "term_b"_a, "term_f"_a, "term_phi"_a, "h"_a, "substeps"_a)
+      .def(
+          "copy", [](const tdetsm::Plant& p) { return new tdetsm::Plant(p); },
+          "A new plant of the same arm in the same state.")
       .def_prop_ro("n", &tdetsm::Plant::n)
       .def_prop_ro("h", [](const tdetsm::Plant& p) { return p.spec().h; })
       .def_prop_ro("substeps", [](const tdetsm::Plant& p) { return p.spec().substeps; })
       .def_prop_ro("t", &tdetsm::Plant::t)
       .def_prop_ro("q", [](const tdetsm::Plant& p) { return out<double>(p.q(), -1, p.n()); })
       .def_prop_ro("v", [](const tdetsm::Plant& p) { return out<double>(p.v(), -1, p.n()); })
-      .def_prop_ro("stuck", [](const tdetsm::Plant& p) {
-        bool s[MAXJ];
-        for (int i = 0; i < p.n(); ++i) s[i] = p.stuck(i);
-        return out<bool>(s, -1, p.n());
-      })
+      .def_prop_ro("stuck",
+                   [](const tdetsm::Plant& p) {
+                     bool s[MAXJ];
+                     for (int i = 0; i < p.n(); ++i) s[i] = p.stuck(i);
+                     return out<bool>(s, -1, p.n());
+                   })
       .def_prop_ro("events", &tdetsm::Plant::events)
       .def_prop_ro("fallbacks", &tdetsm::Plant::fallbacks)
-      .def("reset",
-           [](tdetsm::Plant& p, const In& q, const In& v, double t) {
-             const long n = p.n();
-             p.reset(check<double>(q, "Plant.reset", "q", {n}),
-                     check<double>(v, "Plant.reset", "v", {n}), t);
-           },
-           "q"_a, "v"_a, "t"_a = 0.0, "Set the state: q, v (n,) at time t, s.")
-      .def("advance",
-           [](tdetsm::Plant& p, const In& tau) {
-             const long n = p.n();
-             long P = 0;
-             const double* tp = check<double>(tau, "Plant.advance", "tau", {ANY, n}, &P);
-             std::vector<double> q(P * n), v(P * n), dry(P * n);
-             std::vector<unsigned char> stuck(P * n);
-             long done = 0;
-             {
-               nb::gil_scoped_release release;
-               for (; done < P; ++done) {
-                 if (!p.period(tp + done * n, dry.data() + done * n)) break;
-                 for (int i = 0; i < n; ++i) {
-                   q[done * n + i] = p.q()[i];
-                   v[done * n + i] = p.v()[i];
-                   stuck[done * n + i] = p.stuck(i);
-                 }
-               }
-             }
-             if (done < P)
-               throw nb::value_error(("Plant.advance: period " + std::to_string(done) +
-                                      ": the friction impulse found no consistent stick/slip "
-                                      "modes").c_str());
-             nb::dict res;
-             res["q"] = out<double>(q.data(), P, n);
-             res["v"] = out<double>(v.data(), P, n);
-             res["stuck"] = out<bool>(stuck.data(), P, n);
-             res["dry"] = out<double>(dry.data(), P, n);
-             return res;
-           },
-           "tau"_a,
-           "Open loop: hold each row of tau (P, n) over one control period (zero-order hold).\n"
-           "Returns {'q', 'v', 'stuck', 'dry'}, each (P, n): the state and the stuck joints at\n"
-           "the end of each period, and the period's mean dry friction torque.")
-      .def("soft_terms",
-           [](tdetsm::Plant& p, double t, const In& q, const In& v) {
-             const long n = p.n();
-             double s[MAXJ];
-             p.soft_terms(t, check<double>(q, "Plant.soft_terms", "q", {n}),
-                          check<double>(v, "Plant.soft_terms", "v", {n}), s);
-             return out<double>(s, -1, n);
-           },
-           "t"_a, "q"_a, "v"_a, "C(q, v) v + G(q) + B v + tau_d(t, q), N m (eq. 39).");
+      .def(
+          "reset",
+          [](tdetsm::Plant& p, const In& q, const In& v, double t) {
+            const long n = p.n();
+            p.reset(check<double>(q, "Plant.reset", "q", {n}),
+                    check<double>(v, "Plant.reset", "v", {n}), t);
+          },
+          "q"_a, "v"_a, "t"_a = 0.0, "Set the state: q, v (n,) at time t, s.")
+      .def(
+          "advance",
+          [](tdetsm::Plant& p, const In& tau) {
+            const long n = p.n();
+            long P = 0;
+            const double* tp = check<double>(tau, "Plant.advance", "tau", {ANY, n}, &P);
+            std::vector<double> q(P * n), v(P * n), dry(P * n);
+            std::vector<unsigned char> stuck(P * n);
+            long done = 0;
+            {
+              nb::gil_scoped_release release;
+              for (; done < P; ++done) {
+                if (!p.period(tp + done * n, dry.data() + done * n)) break;
+                for (int i = 0; i < n; ++i) {
+                  q[done * n + i] = p.q()[i];
+                  v[done * n + i] = p.v()[i];
+                  stuck[done * n + i] = p.stuck(i);
+                }
+              }
+            }
+            if (done < P)
+              throw nb::value_error(("Plant.advance: period " + std::to_string(done) +
+                                     ": the friction impulse found no consistent stick/slip "
+                                     "modes")
+                                        .c_str());
+            nb::dict res;
+            res["q"] = out<double>(q.data(), P, n);
+            res["v"] = out<double>(v.data(), P, n);
+            res["stuck"] = out<bool>(stuck.data(), P, n);
+            res["dry"] = out<double>(dry.data(), P, n);
+            return res;
+          },
+          "tau"_a,
+          "Open loop: hold each row of tau (P, n) over one control period (zero-order hold).\n"
+          "Returns {'q', 'v', 'stuck', 'dry'}, each (P, n): the state and the stuck joints at\n"
+          "the end of each period, and the period's mean dry friction torque.")
+      .def(
+          "soft_terms",
+          [](tdetsm::Plant& p, double t, const In& q, const In& v) {
+            const long n = p.n();
+            double s[MAXJ];
+            p.soft_terms(t, check<double>(q, "Plant.soft_terms", "q", {n}),
+                         check<double>(v, "Plant.soft_terms", "v", {n}), s);
+            return out<double>(s, -1, n);
+          },
+          "t"_a, "q"_a, "v"_a, "C(q, v) v + G(q) + B v + tau_d(t, q), N m (eq. 39).");
 
-  m.def("measure",
-        [](const In& q, std::optional<In> noise, const In& resolution) {
-          long n = 0;
-          const double* qp = check<double>(q, "measure", "q", {ANY}, &n);
-          const double* np_ = noise ? check<double>(*noise, "measure", "noise", {n}) : nullptr;
-          double y[MAXJ];
-          if (n > MAXJ) throw nb::value_error("measure: q: at most MAXJ joints");
-          tdetsm::measure(int(n), qp, np_, check<double>(resolution, "measure", "resolution", {n}), y);
-          return out<double>(y, -1, n);
-        },
-        "q"_a, "noise"_a.none(), "resolution"_a,
-        "The sensor: y = Q(q + noise), Q(x) = r round(x / r), r = 0 unquantized (sensors.py).");
+  m.def(
+      "measure",
+      [](const In& q, std::optional<In> noise, const In& resolution) {
+        long n = 0;
+        const double* qp = check<double>(q, "measure", "q", {ANY}, &n);
+        const double* np_ = noise ? check<double>(*noise, "measure", "noise", {n}) : nullptr;
+        double y[MAXJ];
+        if (n > MAXJ) throw nb::value_error("measure: q: at most MAXJ joints");
+        tdetsm::measure(int(n), qp, np_, check<double>(resolution, "measure", "resolution", {n}),
+                        y);
+        return out<double>(y, -1, n);
+      },
+      "q"_a, "noise"_a.none(), "resolution"_a,
+      "The sensor: y = Q(q + noise), Q(x) = r round(x / r), r = 0 unquantized (sensors.py).");
 
-  nb::class_<tdetsm::Loop>(m, "Loop",
+  nb::class_<tdetsm::Loop>(
+      m, "Loop",
       "The loop of simulation.py around a controller, one control instant at a time, over its\n"
       "own copy of `plant`: sense() checks the state and returns y_k (None once the run has\n"
       "stopped or ended); actuate(tau_cmd) saturates, holds it over the period and logs,\n"
       "returning the applied torque (None when the run stopped: see status).")
-      .def("__init__",
-           [](tdetsm::Loop* self, const tdetsm::Plant& plant, const In& t, const In& q_des,
-              const In& qd_des, const In& qdd_des, const In& q0, std::optional<In> noise,
-              const In& resolution, const In& torque_limit, double divergence_error,
-              bool profile) {
-             const char* fn = "Loop";
-             const long n = plant.n();
-             long K = 0;
-             check<double>(t, fn, "t", {ANY}, &K);
-             tdetsm::LoopSpec s;
-             s.t = vec<double>(t, fn, "t", {K});
-             s.q_des = vec<double>(q_des, fn, "q_des", {K, n});
-             s.qd_des = vec<double>(qd_des, fn, "qd_des", {K, n});
-             s.qdd_des = vec<double>(qdd_des, fn, "qdd_des", {K, n});
-             s.q0 = vec<double>(q0, fn, "q0", {n});
-             if (noise) s.noise = vec<double>(*noise, fn, "noise", {K, n});
-             s.resolution = vec<double>(resolution, fn, "resolution", {n});
-             s.torque_limit = vec<double>(torque_limit, fn, "torque_limit", {n});
-             s.divergence_error = divergence_error;
-             s.profile = profile;
-             new (self) tdetsm::Loop(plant, std::move(s));
-           },
-           "plant"_a, "t"_a, "q_des"_a, "qd_des"_a, "qdd_des"_a, "q0"_a, "noise"_a.none(),
-           "resolution"_a, "torque_limit"_a, "divergence_error"_a, "profile"_a = false)
+      .def(
+          "__init__",
+          [](tdetsm::Loop* self, const tdetsm::Plant& plant, const In& t, const In& q_des,
+             const In& qd_des, const In& qdd_des, const In& q0, std::optional<In> noise,
+             const In& resolution, const In& torque_limit, double divergence_error, bool profile) {
+            const char* fn = "Loop";
+            const long n = plant.n();
+            long K = 0;
+            check<double>(t, fn, "t", {ANY}, &K);
+            tdetsm::LoopSpec s;
+            s.t = vec<double>(t, fn, "t", {K});
+            s.q_des = vec<double>(q_des, fn, "q_des", {K, n});
+            s.qd_des = vec<double>(qd_des, fn, "qd_des", {K, n});
+            s.qdd_des = vec<double>(qdd_des, fn, "qdd_des", {K, n});
+            s.q0 = vec<double>(q0, fn, "q0", {n});
+            if (noise) s.noise = vec<double>(*noise, fn, "noise", {K, n});
+            s.resolution = vec<double>(resolution, fn, "resolution", {n});
+            s.torque_limit = vec<double>(torque_limit, fn, "torque_limit", {n});
+            s.divergence_error = divergence_error;
+            s.profile = profile;
+            new (self) tdetsm::Loop(plant, std::move(s));
+          },
+          "plant"_a, "t"_a, "q_des"_a, "qd_des"_a, "qdd_des"_a, "q0"_a, "noise"_a.none(),
+          "resolution"_a, "torque_limit"_a, "divergence_error"_a, "profile"_a = false)
       .def("sense",
            [](tdetsm::Loop& l) -> nb::object {
              double y[MAXJ];
              if (!l.sense(y)) return nb::none();
              return out<double>(y, -1, l.n);
            })
-      .def("actuate",
-           [](tdetsm::Loop& l, const In& tau_cmd) -> nb::object {
-             const double* c = check<double>(tau_cmd, "Loop.actuate", "tau_cmd", {l.n});
-             if (l.done()) throw nb::value_error("Loop.actuate: the run has ended");
-             double tau[MAXJ];
-             bool ok;
-             {
-               nb::gil_scoped_release release;
-               ok = l.actuate(c, tau);
-             }
-             if (!ok) return nb::none();
-             return out<double>(tau, -1, l.n);
-           },
-           "tau_cmd"_a)
+      .def(
+          "actuate",
+          [](tdetsm::Loop& l, const In& tau_cmd) -> nb::object {
+            const double* c = check<double>(tau_cmd, "Loop.actuate", "tau_cmd", {l.n});
+            if (l.done()) throw nb::value_error("Loop.actuate: the run has ended");
+            double tau[MAXJ];
+            bool ok;
+            {
+              nb::gil_scoped_release release;
+              ok = l.actuate(c, tau);
+            }
+            if (!ok) return nb::none();
+            return out<double>(tau, -1, l.n);
+          },
+          "tau_cmd"_a)
       .def("drive", &drive, "ctrl"_a, "q_des"_a, "qd_des"_a, "qdd_des"_a, "y"_a, "tau_prev"_a,
            "profile"_a = false,
            "The periods of simulation.drive with a Python controller, from y (already sensed) and\n"
@@ -471,181 +490,193 @@ NB_MODULE(_core, m) {
       .def_ro("fail_value", &tdetsm::Loop::fail_value)
       .def_prop_ro("events", [](const tdetsm::Loop& l) { return l.plant.events(); })
       .def_prop_ro("fallbacks", [](const tdetsm::Loop& l) { return l.plant.fallbacks(); })
-      .def_prop_ro("timings", [](const tdetsm::Loop& l) {
-        nb::dict d;
-        d["sensor"] = l.time_sensor;
-        d["dynamics"] = l.time_plant;
-        d["friction"] = l.time_events;
-        d["bookkeeping"] = l.time_log;
-        return d;
-      })
-      .def("log",
-           [](const tdetsm::Loop& l) {
-             nb::dict d;
-             const long K = l.K, n = l.n;
-             d["q"] = out<double>(l.q.data(), K, n);
-             d["qd"] = out<double>(l.qd.data(), K, n);
-             d["y"] = out<double>(l.y.data(), K, n);
-             d["tau_cmd"] = out<double>(l.tau_cmd.data(), K, n);
-             d["tau"] = out<double>(l.tau.data(), K, n);
-             d["soft"] = out<double>(l.soft.data(), K, n);
-             d["hard"] = out<double>(l.hard.data(), K, n);
-             d["saturated"] = out<bool>(l.saturated.data(), K, n);
-             return d;
-           },
-           "The logged instants (K, n) each: q, qd, y, tau_cmd, tau, soft, hard, saturated.");
+      .def_prop_ro("timings",
+                   [](const tdetsm::Loop& l) {
+                     nb::dict d;
+                     d["sensor"] = l.time_sensor;
+                     d["dynamics"] = l.time_plant;
+                     d["friction"] = l.time_events;
+                     d["bookkeeping"] = l.time_log;
+                     return d;
+                   })
+      .def(
+          "log",
+          [](const tdetsm::Loop& l) {
+            nb::dict d;
+            const long K = l.K, n = l.n;
+            d["q"] = out<double>(l.q.data(), K, n);
+            d["qd"] = out<double>(l.qd.data(), K, n);
+            d["y"] = out<double>(l.y.data(), K, n);
+            d["tau_cmd"] = out<double>(l.tau_cmd.data(), K, n);
+            d["tau"] = out<double>(l.tau.data(), K, n);
+            d["soft"] = out<double>(l.soft.data(), K, n);
+            d["hard"] = out<double>(l.hard.data(), K, n);
+            d["saturated"] = out<bool>(l.saturated.data(), K, n);
+            return d;
+          },
+          "The logged instants (K, n) each: q, qd, y, tau_cmd, tau, soft, hard, saturated.");
 
-  nb::class_<Controller>(m, "TDEController",
+  nb::class_<Controller>(
+      m, "TDEController",
       "Eq. (13) and its special cases, compiled (controller.hpp): the plug-in protocol of\n"
       "controllers.py, reset(y0, tau0) and step(y, q_d, qd_d, qdd_d, tau_prev) -> tau.")
-      .def("__init__",
-           [](Controller* self, const In& m_bar, const In& k_p, const In& k_d, const In& beta,
-              const In& gamma, double period, std::optional<double> lpf_cutoff) {
-             const char* fn = "TDEController";
-             long n = 0;
-             check<double>(m_bar, fn, "m_bar", {ANY}, &n);
-             if (n < 1 || n > MAXJ) throw nb::value_error("TDEController: m_bar: 1 to MAXJ joints");
-             new (self) Controller();
-             tdetsm::Gains& g = self->c.g;
-             g.n = int(n);
-             const double* p[5] = {check<double>(m_bar, fn, "m_bar", {n}),
-                                   check<double>(k_p, fn, "k_p", {n}),
-                                   check<double>(k_d, fn, "k_d", {n}),
-                                   check<double>(beta, fn, "beta", {n}),
-                                   check<double>(gamma, fn, "gamma", {n})};
-             for (int i = 0; i < n; ++i) {
-               g.m_bar[i] = p[0][i], g.k_p[i] = p[1][i], g.k_d[i] = p[2][i];
-               g.beta[i] = p[3][i], g.gamma[i] = p[4][i];
-             }
-             g.L = period;
-             g.lpf_cutoff = lpf_cutoff ? *lpf_cutoff : -1.0;
-           },
-           "m_bar"_a, "k_p"_a, "k_d"_a, "beta"_a, "gamma"_a, "period"_a,
-           "lpf_cutoff"_a.none() = nb::none())
+      .def(
+          "__init__",
+          [](Controller* self, const In& m_bar, const In& k_p, const In& k_d, const In& beta,
+             const In& gamma, double period, std::optional<double> lpf_cutoff) {
+            const char* fn = "TDEController";
+            long n = 0;
+            check<double>(m_bar, fn, "m_bar", {ANY}, &n);
+            if (n < 1 || n > MAXJ) throw nb::value_error("TDEController: m_bar: 1 to MAXJ joints");
+            new (self) Controller();
+            tdetsm::Gains& g = self->c.g;
+            g.n = int(n);
+            const double* p[5] = {
+                check<double>(m_bar, fn, "m_bar", {n}), check<double>(k_p, fn, "k_p", {n}),
+                check<double>(k_d, fn, "k_d", {n}), check<double>(beta, fn, "beta", {n}),
+                check<double>(gamma, fn, "gamma", {n})};
+            for (int i = 0; i < n; ++i) {
+              g.m_bar[i] = p[0][i], g.k_p[i] = p[1][i], g.k_d[i] = p[2][i];
+              g.beta[i] = p[3][i], g.gamma[i] = p[4][i];
+            }
+            g.L = period;
+            g.lpf_cutoff = lpf_cutoff ? *lpf_cutoff : -1.0;
+          },
+          "m_bar"_a, "k_p"_a, "k_d"_a, "beta"_a, "gamma"_a, "period"_a,
+          "lpf_cutoff"_a.none() = nb::none())
       .def_prop_ro("n", [](const Controller& c) { return c.c.g.n; })
-      .def("reset",
-           [](Controller& c, const In& y0, std::optional<In> tau0) {
-             const long n = c.c.g.n;
-             c.c.reset(check<double>(y0, "TDEController.reset", "y0", {n}),
-                       tau0 ? check<double>(*tau0, "TDEController.reset", "tau0", {n}) : nullptr);
-           },
-           "y0"_a, "tau0"_a.none() = nb::none())
-      .def("step",
-           [](Controller& c, const In& y, const In& q_d, const In& qd_d, const In& qdd_d,
-              std::optional<In> tau_prev) {
-             const long n = c.c.g.n;
-             const char* fn = "TDEController.step";
-             double tau[MAXJ];
-             c.c.step(check<double>(y, fn, "y", {n}), check<double>(q_d, fn, "q_d", {n}),
-                      check<double>(qd_d, fn, "qd_d", {n}), check<double>(qdd_d, fn, "qdd_d", {n}),
-                      tau_prev ? check<double>(*tau_prev, fn, "tau_prev", {n}) : nullptr, tau);
-             return out<double>(tau, -1, n);
-           },
-           "y"_a, "q_d"_a, "qd_d"_a, "qdd_d"_a, "tau_prev"_a.none())
+      .def(
+          "reset",
+          [](Controller& c, const In& y0, std::optional<In> tau0) {
+            const long n = c.c.g.n;
+            c.c.reset(check<double>(y0, "TDEController.reset", "y0", {n}),
+                      tau0 ? check<double>(*tau0, "TDEController.reset", "tau0", {n}) : nullptr);
+          },
+          "y0"_a, "tau0"_a.none() = nb::none())
+      .def(
+          "step",
+          [](Controller& c, const In& y, const In& q_d, const In& qd_d, const In& qdd_d,
+             std::optional<In> tau_prev) {
+            const long n = c.c.g.n;
+            const char* fn = "TDEController.step";
+            double tau[MAXJ];
+            c.c.step(check<double>(y, fn, "y", {n}), check<double>(q_d, fn, "q_d", {n}),
+                     check<double>(qd_d, fn, "qd_d", {n}), check<double>(qdd_d, fn, "qdd_d", {n}),
+                     tau_prev ? check<double>(*tau_prev, fn, "tau_prev", {n}) : nullptr, tau);
+            return out<double>(tau, -1, n);
+          },
+          "y"_a, "q_d"_a, "qd_d"_a, "qdd_d"_a, "tau_prev"_a.none())
       .def_prop_ro("n_hat", [](const Controller& c) { return out<double>(c.c.n_hat, -1, c.c.g.n); })
-      .def_prop_ro("injection", [](const Controller& c) { return out<double>(c.c.injection, -1, c.c.g.n); })
-      .def_prop_ro("correction", [](const Controller& c) { return out<double>(c.c.correction, -1, c.c.g.n); })
+      .def_prop_ro("injection",
+                   [](const Controller& c) { return out<double>(c.c.injection, -1, c.c.g.n); })
+      .def_prop_ro("correction",
+                   [](const Controller& c) { return out<double>(c.c.correction, -1, c.c.g.n); })
       .def_prop_ro("s", [](const Controller& c) { return out<double>(c.c.s, -1, c.c.g.n); })
-      .def("steps",
-           [](Controller& c, const In& y, const In& q_d, const In& qd_d, const In& qdd_d,
-              const In& tau_applied) {
-             const char* fn = "TDEController.steps";
-             const long n = c.c.g.n;
-             long K = 0;
-             const double* yp = check<double>(y, fn, "y", {ANY, n}, &K);
-             const double* p[4] = {check<double>(q_d, fn, "q_d", {K, n}),
-                                   check<double>(qd_d, fn, "qd_d", {K, n}),
-                                   check<double>(qdd_d, fn, "qdd_d", {K, n}),
-                                   check<double>(tau_applied, fn, "tau_applied", {K, n})};
-             std::vector<double> tau(K * n), terms(K * 4 * n);
-             double per_step;
-             {
-               nb::gil_scoped_release release;
-               auto c0 = std::chrono::steady_clock::now();
-               if (K) c.c.reset(yp);
-               for (long k = 0; k < K; ++k) {
-                 c.c.step(yp + k * n, p[0] + k * n, p[1] + k * n, p[2] + k * n,
-                          k ? p[3] + (k - 1) * n : nullptr, tau.data() + k * n);
-                 for (int i = 0; i < n; ++i) {
-                   terms[(k * 4 + 0) * n + i] = c.c.n_hat[i];
-                   terms[(k * 4 + 1) * n + i] = c.c.injection[i];
-                   terms[(k * 4 + 2) * n + i] = c.c.correction[i];
-                   terms[(k * 4 + 3) * n + i] = c.c.s[i];
-                 }
-               }
-               auto c1 = std::chrono::steady_clock::now();
-               per_step = std::chrono::duration<double>(c1 - c0).count() / std::max(K, 1L);
-             }
-             nb::dict d;
-             d["tau"] = out<double>(tau.data(), K, n);
-             d["terms"] = out<double>(terms.data(), K, 4 * n);
-             d["seconds_per_step"] = per_step;
-             return d;
-           },
-           "y"_a, "q_d"_a, "qd_d"_a, "qdd_d"_a, "tau_applied"_a,
-           "The controller alone over a recorded run (K, n): reset at y[0], tau_applied[k-1]\n"
-           "fed back at k.  {'tau' (K, n), 'terms' (K, 4n: n_hat, injection, correction, s),\n"
-           "'seconds_per_step'}.");
+      .def(
+          "steps",
+          [](Controller& c, const In& y, const In& q_d, const In& qd_d, const In& qdd_d,
+             const In& tau_applied) {
+            const char* fn = "TDEController.steps";
+            const long n = c.c.g.n;
+            long K = 0;
+            const double* yp = check<double>(y, fn, "y", {ANY, n}, &K);
+            const double* p[4] = {check<double>(q_d, fn, "q_d", {K, n}),
+                                  check<double>(qd_d, fn, "qd_d", {K, n}),
+                                  check<double>(qdd_d, fn, "qdd_d", {K, n}),
+                                  check<double>(tau_applied, fn, "tau_applied", {K, n})};
+            std::vector<double> tau(K * n), terms(K * 4 * n);
+            double per_step;
+            {
+              nb::gil_scoped_release release;
+              auto c0 = std::chrono::steady_clock::now();
+              if (K) c.c.reset(yp);
+              for (long k = 0; k < K; ++k) {
+                c.c.step(yp + k * n, p[0] + k * n, p[1] + k * n, p[2] + k * n,
+                         k ? p[3] + (k - 1) * n : nullptr, tau.data() + k * n);
+                for (int i = 0; i < n; ++i) {
+                  terms[(k * 4 + 0) * n + i] = c.c.n_hat[i];
+                  terms[(k * 4 + 1) * n + i] = c.c.injection[i];
+                  terms[(k * 4 + 2) * n + i] = c.c.correction[i];
+                  terms[(k * 4 + 3) * n + i] = c.c.s[i];
+                }
+              }
+              auto c1 = std::chrono::steady_clock::now();
+              per_step = std::chrono::duration<double>(c1 - c0).count() / std::max(K, 1L);
+            }
+            nb::dict d;
+            d["tau"] = out<double>(tau.data(), K, n);
+            d["terms"] = out<double>(terms.data(), K, 4 * n);
+            d["seconds_per_step"] = per_step;
+            return d;
+          },
+          "y"_a, "q_d"_a, "qd_d"_a, "qdd_d"_a, "tau_applied"_a,
+          "The controller alone over a recorded run (K, n): reset at y[0], tau_applied[k-1]\n"
+          "fed back at k.  {'tau' (K, n), 'terms' (K, 4n: n_hat, injection, correction, s),\n"
+          "'seconds_per_step'}.");
 
-  nb::class_<tdetsm::ClosedLoop>(m, "ClosedLoop",
+  nb::class_<tdetsm::ClosedLoop>(
+      m, "ClosedLoop",
       "A Loop closed by the compiled TDEController: run with run_batch.  Keeps both alive.")
-      .def("__init__",
-           [](tdetsm::ClosedLoop* self, tdetsm::Loop& loop, Controller& ctrl) {
-             try {
-               new (self) tdetsm::ClosedLoop(loop, ctrl.c);
-             } catch (const std::invalid_argument& e) {
-               throw nb::value_error((std::string("ClosedLoop: ") + e.what()).c_str());
-             }
-           },
-           "loop"_a, "controller"_a, nb::keep_alive<1, 2>(), nb::keep_alive<1, 3>())
-      .def_prop_ro("loop", [](tdetsm::ClosedLoop& c) -> tdetsm::Loop& { return c.loop; },
-                   nb::rv_policy::reference_internal)
+      .def(
+          "__init__",
+          [](tdetsm::ClosedLoop* self, tdetsm::Loop& loop, Controller& ctrl) {
+            try {
+              new (self) tdetsm::ClosedLoop(loop, ctrl.c);
+            } catch (const std::invalid_argument& e) {
+              throw nb::value_error((std::string("ClosedLoop: ") + e.what()).c_str());
+            }
+          },
+          "loop"_a, "controller"_a, nb::keep_alive<1, 2>(), nb::keep_alive<1, 3>())
+      .def_prop_ro(
+          "loop", [](tdetsm::ClosedLoop& c) -> tdetsm::Loop& { return c.loop; },
+          nb::rv_policy::reference_internal)
       .def_prop_ro("time_controller", [](const tdetsm::ClosedLoop& c) { return c.time_controller; })
-      .def("terms",
-           [](const tdetsm::ClosedLoop& c) {
-             nb::dict d;
-             const long K = c.loop.K, n = c.loop.n;
-             d["n_hat"] = out<double>(c.n_hat.data(), K, n);
-             d["injection"] = out<double>(c.injection.data(), K, n);
-             d["correction"] = out<double>(c.correction.data(), K, n);
-             d["s"] = out<double>(c.s.data(), K, n);
-             return d;
-           });
+      .def("terms", [](const tdetsm::ClosedLoop& c) {
+        nb::dict d;
+        const long K = c.loop.K, n = c.loop.n;
+        d["n_hat"] = out<double>(c.n_hat.data(), K, n);
+        d["injection"] = out<double>(c.injection.data(), K, n);
+        d["correction"] = out<double>(c.correction.data(), K, n);
+        d["s"] = out<double>(c.s.data(), K, n);
+        return d;
+      });
 
-  m.def("run_batch",
-        [](std::vector<tdetsm::ClosedLoop*> runs, int threads) {
-          if (threads < 1) throw nb::value_error("run_batch: threads: must be >= 1");
-          for (auto* r : runs)
-            if (r->loop.k != 0) throw nb::value_error("run_batch: runs: a run has started already");
-          nb::gil_scoped_release release;
-          tdetsm::run_batch(runs, threads);
-        },
-        "runs"_a, "threads"_a = 1,
-        "Run the closed loops to their ends on `threads` threads, the GIL released.");
+  m.def(
+      "run_batch",
+      [](std::vector<tdetsm::ClosedLoop*> runs, int threads) {
+        if (threads < 1) throw nb::value_error("run_batch: threads: must be >= 1");
+        for (auto* r : runs)
+          if (r->loop.k != 0) throw nb::value_error("run_batch: runs: a run has started already");
+        nb::gil_scoped_release release;
+        tdetsm::run_batch(runs, threads);
+      },
+      "runs"_a, "threads"_a = 1,
+      "Run the closed loops to their ends on `threads` threads, the GIL released.");
 
-  m.def("friction_solve",
-        [](const In& viscous, const In& coulomb, const In& static_, const In& stribeck_velocity,
-           double h, const In& v, const In& v_free, const In& M, const In& stuck,
-           bool fixed) -> nb::object {
-          const char* fn = "friction_solve";
-          long n = 0;
-          check<double>(v, fn, "v", {ANY}, &n);
-          if (n < 1 || n > MAXJ) throw nb::value_error("friction_solve: v: 1 to MAXJ joints");
-          tdetsm::Friction f;
-          f.set(int(n), check<double>(viscous, fn, "viscous", {n}),
-                check<double>(coulomb, fn, "coulomb", {n}), check<double>(static_, fn, "static", {n}),
-                check<double>(stribeck_velocity, fn, "stribeck_velocity", {n}));
-          const bool* st = check<bool>(stuck, fn, "stuck", {n});
-          double vn[MAXJ], pd[MAXJ], pv[MAXJ];
-          const bool ok = tdetsm::FrictionSolver(f, h).solve(
-              check<double>(v, fn, "v", {n}), check<double>(v_free, fn, "v_free", {n}),
-              check<double>(M, fn, "M", {n, n}), st, vn, pd, pv, fixed);
-          if (!ok) return nb::none();
-          return nb::make_tuple(out<double>(vn, -1, n), out<double>(pd, -1, n),
-                                out<double>(pv, -1, n));
-        },
-        "viscous"_a, "coulomb"_a, "static"_a, "stribeck_velocity"_a, "h"_a, "v"_a, "v_free"_a,
-        "M"_a, "stuck"_a, "fixed"_a = false,
-        "One friction impulse (friction.py's FrictionSolver(f, h).solve): (v_next, p_dry,\n"
-        "p_visc), or None when no consistent modes were found.");
+  m.def(
+      "friction_solve",
+      [](const In& viscous, const In& coulomb, const In& static_, const In& stribeck_velocity,
+         double h, const In& v, const In& v_free, const In& M, const In& stuck,
+         bool fixed) -> nb::object {
+        const char* fn = "friction_solve";
+        long n = 0;
+        check<double>(v, fn, "v", {ANY}, &n);
+        if (n < 1 || n > MAXJ) throw nb::value_error("friction_solve: v: 1 to MAXJ joints");
+        tdetsm::Friction f;
+        f.set(int(n), check<double>(viscous, fn, "viscous", {n}),
+              check<double>(coulomb, fn, "coulomb", {n}), check<double>(static_, fn, "static", {n}),
+              check<double>(stribeck_velocity, fn, "stribeck_velocity", {n}));
+        const bool* st = check<bool>(stuck, fn, "stuck", {n});
+        double vn[MAXJ], pd[MAXJ], pv[MAXJ];
+        const bool ok = tdetsm::FrictionSolver(f, h).solve(
+            check<double>(v, fn, "v", {n}), check<double>(v_free, fn, "v_free", {n}),
+            check<double>(M, fn, "M", {n, n}), st, vn, pd, pv, fixed);
+        if (!ok) return nb::none();
+        return nb::make_tuple(out<double>(vn, -1, n), out<double>(pd, -1, n),
+                              out<double>(pv, -1, n));
+      },
+      "viscous"_a, "coulomb"_a, "static"_a, "stribeck_velocity"_a, "h"_a, "v"_a, "v_free"_a, "M"_a,
+      "stuck"_a, "fixed"_a = false,
+      "One friction impulse (friction.py's FrictionSolver(f, h).solve): (v_next, p_dry,\n"
+      "p_visc), or None when no consistent modes were found.");
 }

@@ -21,7 +21,7 @@ constexpr int MAXJ = 12;  // most joints of an arm the compiled core takes
 struct Gains {
   int n = 0;
   double m_bar[MAXJ], k_p[MAXJ], k_d[MAXJ], beta[MAXJ], gamma[MAXJ];
-  double L = 0.0;           // the sampling period = the estimation delay, s
+  double L = 0.0;            // the sampling period = the estimation delay, s
   double lpf_cutoff = -1.0;  // alpha of the low-pass form (35), rad/s; < 0: none
 };
 
@@ -67,10 +67,10 @@ struct TDEController {
       e_prev[i] = e;
       const double si = (e_dot - e_dot0[i]) + g.k_d[i] * (e - e0[i]) + g.k_p[i] * int_e[i];  // (3)
       const double u0 = qdd_d[i] + g.k_d[i] * e_dot + g.k_p[i] * e;                          // (8)
-      const double v = g.beta[i] * (std::pow(std::fabs(si), g.gamma[i]) * sgn(si));          // (7), (9)
-      double ti = tp - g.m_bar[i] * qdd_past + g.m_bar[i] * (u0 + v);                        // (13)
+      const double v = g.beta[i] * (std::pow(std::fabs(si), g.gamma[i]) * sgn(si));  // (7), (9)
+      double ti = tp - g.m_bar[i] * qdd_past + g.m_bar[i] * (u0 + v);                // (13)
       if (g.lpf_cutoff >= 0.0) {
-        const double a = g.lpf_cutoff * L;  // alpha' = alpha L
+        const double a = g.lpf_cutoff * L;               // alpha' = alpha L
         ti = a / (1.0 + a) * ti + 1.0 / (1.0 + a) * tp;  // (35) with (34) as input
       }
       tau[i] = ti;

@@ -27,10 +27,9 @@ constexpr int N_STATUS = 5;
 // The joint types the plant takes, by Pinocchio's JointModel shortname(); a joint's code is
 // its index here.  0-2 revolute about x/y/z, 3 revolute about an axis, 4-6 prismatic along
 // x/y/z, 7 prismatic along an axis.
-constexpr const char* JOINT_TYPES[] = {"JointModelRX", "JointModelRY", "JointModelRZ",
-                                       "JointModelRevoluteUnaligned", "JointModelPX",
-                                       "JointModelPY", "JointModelPZ",
-                                       "JointModelPrismaticUnaligned"};
+constexpr const char* JOINT_TYPES[] = {
+    "JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned",
+    "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"};
 constexpr int N_JOINT_TYPES = 8;
 
 // Disturbance term kinds (disturbance.py): spring tau = a (q - b); sine tau = a sin(2 pi f t +
@@ -115,7 +114,7 @@ struct LoopSpec {
 class Loop {
  public:
   Loop(const Plant& plant, LoopSpec spec);
-  bool sense(double* y);                          // false: stopped (status) or done
+  bool sense(double* y);                             // false: stopped (status) or done
   bool actuate(const double* tau_cmd, double* tau);  // false: stopped (status)
   bool done() const { return k >= K; }
 

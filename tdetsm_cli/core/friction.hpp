@@ -128,7 +128,8 @@ struct FrictionSolver {
         double acc = 0.0;
         for (int j = 0; j < n; ++j) acc += Ms[i][j] * v_next[j];
         p[i] = acc - Mvf[i];
-        bad[i] = mode[i] != 0.0 ? v_next[i] * mode[i] <= 0.0 : std::fabs(p[i]) > level(i, 0.0, fixed);
+        bad[i] =
+            mode[i] != 0.0 ? v_next[i] * mode[i] <= 0.0 : std::fabs(p[i]) > level(i, 0.0, fixed);
         ok = ok && !bad[i];
       }
       return ok;

@@ -41,9 +41,10 @@ struct ArmJoints {
   typedef pinocchio::JointModelPrismaticTpl<Scalar, Options, 1> JointModelPY;
   typedef pinocchio::JointModelPrismaticTpl<Scalar, Options, 2> JointModelPZ;
   typedef pinocchio::JointModelPrismaticUnalignedTpl<Scalar, Options> JointModelPrismaticUnaligned;
-  typedef boost::variant<JointModelRX, JointModelRY, JointModelRZ, JointModelRevoluteUnaligned,
-                         JointModelPX, JointModelPY, JointModelPZ, JointModelPrismaticUnaligned,
-                         boost::recursive_wrapper<pinocchio::JointModelMimicTpl<Scalar, Options, ArmJoints>>>
+  typedef boost::variant<
+      JointModelRX, JointModelRY, JointModelRZ, JointModelRevoluteUnaligned, JointModelPX,
+      JointModelPY, JointModelPZ, JointModelPrismaticUnaligned,
+      boost::recursive_wrapper<pinocchio::JointModelMimicTpl<Scalar, Options, ArmJoints>>>
       JointModelVariant;
   typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 0> JointDataRX;
   typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 1> JointDataRY;
@@ -53,9 +54,10 @@ struct ArmJoints {
   typedef pinocchio::JointDataPrismaticTpl<Scalar, Options, 1> JointDataPY;
   typedef pinocchio::JointDataPrismaticTpl<Scalar, Options, 2> JointDataPZ;
   typedef pinocchio::JointDataPrismaticUnalignedTpl<Scalar, Options> JointDataPrismaticUnaligned;
-  typedef boost::variant<JointDataRX, JointDataRY, JointDataRZ, JointDataRevoluteUnaligned,
-                         JointDataPX, JointDataPY, JointDataPZ, JointDataPrismaticUnaligned,
-                         boost::recursive_wrapper<pinocchio::JointDataMimicTpl<Scalar, Options, ArmJoints>>>
+  typedef boost::variant<
+      JointDataRX, JointDataRY, JointDataRZ, JointDataRevoluteUnaligned, JointDataPX, JointDataPY,
+      JointDataPZ, JointDataPrismaticUnaligned,
+      boost::recursive_wrapper<pinocchio::JointDataMimicTpl<Scalar, Options, ArmJoints>>>
       JointDataVariant;
 };
 
@@ -149,14 +151,30 @@ struct Arm {
       const std::string name = "j" + std::to_string(i + 1);
       pinocchio::JointIndex id;
       switch (r.joint_type[i]) {
-        case 0: id = model.addJoint(parent, J::JointModelRX(), M, name); break;
-        case 1: id = model.addJoint(parent, J::JointModelRY(), M, name); break;
-        case 2: id = model.addJoint(parent, J::JointModelRZ(), M, name); break;
-        case 3: id = model.addJoint(parent, J::JointModelRevoluteUnaligned(axis), M, name); break;
-        case 4: id = model.addJoint(parent, J::JointModelPX(), M, name); break;
-        case 5: id = model.addJoint(parent, J::JointModelPY(), M, name); break;
-        case 6: id = model.addJoint(parent, J::JointModelPZ(), M, name); break;
-        case 7: id = model.addJoint(parent, J::JointModelPrismaticUnaligned(axis), M, name); break;
+        case 0:
+          id = model.addJoint(parent, J::JointModelRX(), M, name);
+          break;
+        case 1:
+          id = model.addJoint(parent, J::JointModelRY(), M, name);
+          break;
+        case 2:
+          id = model.addJoint(parent, J::JointModelRZ(), M, name);
+          break;
+        case 3:
+          id = model.addJoint(parent, J::JointModelRevoluteUnaligned(axis), M, name);
+          break;
+        case 4:
+          id = model.addJoint(parent, J::JointModelPX(), M, name);
+          break;
+        case 5:
+          id = model.addJoint(parent, J::JointModelPY(), M, name);
+          break;
+        case 6:
+          id = model.addJoint(parent, J::JointModelPZ(), M, name);
+          break;
+        case 7:
+          id = model.addJoint(parent, J::JointModelPrismaticUnaligned(axis), M, name);
+          break;
         default:
           throw std::invalid_argument("joint_type: code " + std::to_string(r.joint_type[i]) +
                                       " of joint " + std::to_string(i + 1) + " is not 0 to " +
@@ -210,11 +228,13 @@ struct Arm {
     return M;
   }
 
-  Vec nle(const Vec& qq, const Vec& vv) { return pinocchio::nonLinearEffects(model, *data, qq, vv); }
+  Vec nle(const Vec& qq, const Vec& vv) {
+    return pinocchio::nonLinearEffects(model, *data, qq, vv);
+  }
 
   // EventPlant._accel
-  void accel(double tt, const Vec& qq, const Vec& vv, const Vec& tau, const Mask& st,
-             const Vec& sg, Stage& out) {
+  void accel(double tt, const Vec& qq, const Vec& vv, const Vec& tau, const Mask& st, const Vec& sg,
+             Stage& out) {
     out.d = dist.torque(tt, qq);
     Vec f_dry(n);
     const bool any_stuck = any(st, n);
@@ -281,8 +301,8 @@ struct Arm {
     const bool any_stuck = any(st, n);
     for (int i = 0; i < n; ++i) {
       const bool slid_through = !st[i] && dry[i] && vv[i] * sg[i] < 0.0;
-      const bool breaks = any_stuck && st[i] &&
-                          std::fabs(k->f[i]) > fr.Fs[i] * (1.0 + 1e-12) + 1e-300;
+      const bool breaks =
+          any_stuck && st[i] && std::fabs(k->f[i]) > fr.Fs[i] * (1.0 + 1e-12) + 1e-300;
       out[i] = slid_through || breaks;
     }
     return out;
@@ -388,8 +408,8 @@ struct Arm {
   }
 
   // EventPlant._fallback: the rest of a period with the Moreau scheme of plant.py
-  bool fallback(double tt, double t_end, Vec& qq, Vec& vv, const Vec& tau, Mask& st,
-                Vec& d_rest, Vec& f_rest) {
+  bool fallback(double tt, double t_end, Vec& qq, Vec& vv, const Vec& tau, Mask& st, Vec& d_rest,
+                Vec& f_rest) {
     ++fallbacks;
     const int steps = FALLBACK_STEPS;
     const double hs = (t_end - tt) / steps;
@@ -543,7 +563,8 @@ bool Plant::period(const double* tau, double* dry) {
 
 void Plant::soft_terms(double t, const double* q, const double* v, double* out) {
   const int n = spec_.n;
-  const Vec qq = Eigen::Map<const Eigen::VectorXd>(q, n), vv = Eigen::Map<const Eigen::VectorXd>(v, n);
+  const Vec qq = Eigen::Map<const Eigen::VectorXd>(q, n),
+            vv = Eigen::Map<const Eigen::VectorXd>(v, n);
   const Vec c = arm_->nle(qq, vv);
   const Vec d = arm_->dist.torque(t, qq);
   for (int i = 0; i < n; ++i) out[i] = c[i] + arm_->fr.B[i] * vv[i] + d[i];  // (39)
@@ -607,8 +628,7 @@ bool Loop::sense(double* y_out) {
   measure(n, q_k, spec.noise.empty() ? nullptr : spec.noise.data() + off, spec.resolution.data(),
           y.data() + off);
   for (int i = 0; i < n; ++i) y_out[i] = y[off + i];
-  if (spec.profile)
-    time_sensor += std::chrono::duration<double>(clock::now() - c0).count();
+  if (spec.profile) time_sensor += std::chrono::duration<double>(clock::now() - c0).count();
   return true;
 }
 
