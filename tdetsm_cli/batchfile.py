@@ -42,23 +42,12 @@ from typing import Any
 
 import numpy as np
 
+from . import params
 from .controllers import CONTROLLERS
 from .errors import ScenarioError, UserInputError
 from .scenarios import Scenario, load_scenario, resolve_scenario
 
-ALIASES = {
-    "gamma": "control.gamma",
-    "beta": "control.beta",
-    "m_bar": "control.m_bar",
-    "k_p": "control.k_p",
-    "k_d": "control.k_d",
-    "lpf_cutoff": "control.lpf_cutoff",
-    "period": "control.period",
-    "payload": "robot.payload",
-    "duration": "run.duration",
-    "plant_step": "plant.step",
-    "hold": "startup.hold",
-}
+ALIASES = params.aliases()  # short name -> dotted key, from the registry (params.py)
 BATCH_KEYS = {
     "scenario",
     "scenarios",
@@ -97,6 +86,21 @@ class Batch:
     outputs: tuple = ()
     scenarios: dict = field(default_factory=dict)  # run_id -> its validated scenario (the
     # runs travel to the workers with them)
+    random: tuple[str, ...] = ()  # the [batch.random] keys: what is drawn per seed
+
+    def seed_note(self) -> str | None:
+        """Why the seeds cannot change a run, where they cannot: more than one seed, no
+        [batch.random] draw and no run with sensor noise (the seed draws only those)."""
+        seeds = sorted({r.seed for r in self.runs})
+        if len(seeds) < 2 or self.random:
+            return None
+        if any(sc.encoder.noise != "none" for sc in self.scenarios.values()):
+            return None
+        return (
+            f"{self.file}: batch.seeds: {len(seeds)} seeds, but no run has sensor noise and "
+            "[batch.random] draws nothing: every seed repeats the same runs (turn on "
+            "sensor.noise, or draw a parameter in [batch.random])"
+        )
 
 
 def _fail(file, key: str, msg: str) -> UserInputError:
@@ -345,6 +349,7 @@ def load_batch(path: str | Path) -> Batch:
         digest=digest,
         outputs=tuple(outputs),
         scenarios=scenarios,
+        random=tuple(random),
     )
 
 

@@ -22,11 +22,12 @@ from typing import TYPE_CHECKING
 import click
 from click.shell_completion import CompletionItem
 
+from . import params
 from .catalog import ERD_ARMS, known_robots, list_scenarios, scenario_names
 from .errors import SimulationDiverged, UserInputError
 
 if TYPE_CHECKING:
-    from rich.console import Console
+    from .report import Console, busy
 
 
 class Numbers(click.ParamType):
@@ -157,60 +158,76 @@ WORKERS = click.option(
 )
 
 
+def _warn(message: str) -> None:
+    """A warning: one line on stderr (stdout stays the result's, --json included)."""
+    click.echo(f"tdetsm: warning: {message}", err=True)
+
+
+def _seed_note(sc, seed: int | None) -> None:
+    """Warn when --seed cannot change the run: the seed draws only the sensor noise."""
+    if seed is not None and sc.encoder.noise == "none":
+        _warn(
+            f'--seed {seed}: {sc.name} has no sensor noise (sensor.noise = "none"), '
+            "so the seed changes nothing"
+        )
+
+
 def _overrides(**options) -> tuple[dict, dict]:
-    keys = {
-        "gamma": ("control.gamma", "--gamma"),
-        "beta": ("control.beta", "--beta"),
-        "m_bar": ("control.m_bar", "--m-bar"),
-        "duration": ("run.duration", "--duration"),
-        "seed": ("run.seed", "--seed"),
-        "plant_step": ("plant.step", "--plant-step"),
-        "payload": ("robot.payload", "--payload"),
-        "robot": ("robot.urdf", "--robot"),
-    }
+    """Scenario overrides from the registry parameters' options (params.py), by Python name:
+    {dotted key: value} and {dotted key: the flag} for the ones given."""
     values, origin = {}, {}
     for opt, value in options.items():
         if value is not None:
-            dotted, flag = keys[opt]
-            values[dotted] = value
-            origin[dotted] = flag
+            p = params.BY_NAME[opt]
+            values[p.key] = value
+            origin[p.key] = p.flag
     return values, origin
 
 
+_KIND_TYPES = {  # the click type of each kind of registry parameter (params.Kind)
+    "per-joint": NUMBERS,
+    "number": float,
+    "count": click.IntRange(min=0),
+    "step": STEP,
+    "robot": None,
+}
+
+
+def _param_option(p: params.Param, brief: bool = False):
+    """The option of a registry parameter: its flag, Python name, type and help (``brief``:
+    the short help, where the command's own help gives the context)."""
+    return click.option(
+        p.flag,
+        p.name,
+        type=_KIND_TYPES[p.kind],
+        help=p.short_help if brief else p.help,
+        shell_complete=complete_robot if p.kind == "robot" else None,
+    )
+
+
+def _param_options(*names: str, brief: bool = False):
+    """A decorator adding the options of these registry parameters, in this order."""
+
+    def decorate(f):
+        for name in reversed(names):
+            f = _param_option(params.BY_NAME[name], brief)(f)
+        return f
+
+    return decorate
+
+
+def _sweep_options(f):
+    """The sweep's options, one per sweepable registry parameter: its flag, VALUES."""
+    for p in reversed(params.SWEEPABLE):
+        f = click.option(p.flag, f"{p.name}_values", metavar="VALUES", help=p.sweep_help)(f)
+    return f
+
+
 def scenario_options(f):
-    """Options shared by run and compare: overrides of the scenario file."""
+    """Options shared by run and compare: overrides of the scenario file (params.CLI)."""
     for decorator in reversed(
         [
-            click.option(
-                "--gamma", type=NUMBERS, help="TSM power gamma in [0, 1] (per joint: 0.4,0.6)."
-            ),
-            click.option("--beta", type=NUMBERS, help="TSM gain beta >= 0 (per joint: 10,15,20)."),
-            click.option("--m-bar", "m_bar", type=NUMBERS, help="Diagonal of M_bar, kg m^2, > 0."),
-            click.option("--duration", type=float, help="Trajectory time to simulate, s."),
-            click.option(
-                "--seed",
-                type=click.IntRange(min=0),
-                help="Sensor-noise seed (default: the scenario's).",
-            ),
-            click.option(
-                "--plant-step",
-                "plant_step",
-                type=STEP,
-                help="Plant integration step, s, dividing L; "
-                "or auto (RK4: resolves the fastest viscous mode; the default).",
-            ),
-            click.option(
-                "--payload",
-                type=float,
-                help="Point mass at the end effector, kg (plant only; "
-                "0 to the robot's robot.payload_max). compare adds it as one more row.",
-            ),
-            click.option(
-                "--robot",
-                shell_complete=complete_robot,
-                help="Robot: a name from `tdetsm robots` "
-                "or a .urdf path (sets robot.urdf; e.g. tdetsm run track --robot panda).",
-            ),
+            *(_param_option(p) for p in params.CLI),
             click.option(
                 "--json", "as_json", is_flag=True, help="Print one JSON object and nothing else."
             ),
@@ -229,20 +246,30 @@ def cli():
     """
 
 
-@cli.command("list")
+@cli.command("list", short_help="List the scenarios and the controllers.")
 def list_cmd():
-    """List the scenarios, one line each, then the controllers (built-in and installed).
+    """List the scenarios, one each, then the controllers (built-in and installed).
 
     Example: tdetsm list
     """
+    import shutil
+    import textwrap
+
+    width = max(shutil.get_terminal_size().columns, 40)  # COLUMNS, else the terminal's, else 80
+
+    def entry(name: str, desc: str, indent: int) -> str:  # the description wrapped beside it
+        return textwrap.fill(
+            desc, width, initial_indent=f"{name:{indent}s}", subsequent_indent=" " * indent
+        )
+
     for name, desc in list_scenarios():
-        click.echo(f"{name:14s} {desc}")
+        click.echo(entry(name, desc, 15))
     click.echo("controllers: --controller NAME, or FILE.py:Class / module:Class of your own")
     for name, desc in _controllers().items():
-        click.echo(f"  {name:12s} {desc}")
+        click.echo(entry(f"  {name}", desc, 15))
 
 
-@cli.command()
+@cli.command(short_help="List the robots, their joints and limits.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def robots(as_json):
     """List the robots: urdf/'s and example-robot-data's arms, with joints, limits, mass.
@@ -260,7 +287,7 @@ def robots(as_json):
     report.print_robots(rows, _console())
 
 
-@cli.command()
+@cli.command(short_help="Run one scenario with one controller.")
 @click.argument("scenario", shell_complete=complete_scenario)
 @click.option(
     "--controller",
@@ -292,6 +319,7 @@ def run(scenario, controller, out, as_json, **opts):
 
     values, origin = _overrides(**opts)
     sc = load_scenario(scenario, values, origin)
+    _seed_note(sc, opts["seed"])
     res = simulate(sc, controller)
     rep = metrics.report(sc, {controller: res})
     if out:
@@ -320,7 +348,7 @@ def run(scenario, controller, out, as_json, **opts):
         click.echo(f"saved: {out}/run.npz, summary.csv, run.json")
 
 
-@cli.command("batch")
+@cli.command("batch", short_help="Run a batch file: scenarios x controllers x grid x seeds.")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option(
     "--out",
@@ -346,7 +374,7 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
     """Run a batch file: scenarios x controllers x parameter grid x seeds.
 
     Each finished run is appended at once to OUT/results.csv; run the same file again to go on
-    where it stopped.  See README.md (Batch runs) for the file's keys.
+    where it stopped.  See docs/scenarios.md (Batch files) for the file's keys.
 
     Example: tdetsm batch study.toml --out study --workers 2
     """
@@ -358,6 +386,8 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
         raise UserInputError("--fresh and --resume: give one of them")
     executor = executors.parse_executor(executor)
     b = load_batch(file)
+    if note := b.seed_note():
+        _warn(note)
     if dry_run:
         rows = [
             {
@@ -405,7 +435,7 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
     )
 
 
-@cli.command()
+@cli.command(short_help="A batch folder's results: mean and spread over seeds.")
 @click.argument("folder", type=click.Path())
 @click.option(
     "--by",
@@ -435,7 +465,7 @@ def summarize(folder, by, as_json, as_csv):
     report.print_summary(rep, _console())
 
 
-@cli.command()
+@cli.command(short_help="Run a saved run again and check it gives the same numbers.")
 @click.argument("folder", type=click.Path(file_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def rerun(folder, as_json):
@@ -462,7 +492,7 @@ def rerun(folder, as_json):
         sys.exit(1)
 
 
-@cli.command()
+@cli.command(short_help="Compare controllers on one plant, beside the paper's RMS.")
 @click.argument("scenario", shell_complete=complete_scenario)
 @click.option(
     "--controllers", help="Comma-separated rows (default: the scenario's control.controllers)."
@@ -471,7 +501,7 @@ def rerun(folder, as_json):
     "--plot",
     "plot_file",
     type=click.Path(dir_okay=False),
-    help="Also write the comparison figure (errors against time) to this .png or .pdf.",
+    help="Also write the comparison figure (errors against time) to this .png, .pdf or .svg.",
 )
 @WORKERS
 @scenario_options
@@ -489,12 +519,13 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     names = None
     if controllers:
         names = [check_controller(c.strip(), "--controllers") for c in controllers.split(",")]
-    if plot_file and not plot_file.lower().endswith((".png", ".pdf")):
-        raise UserInputError(f"--plot {plot_file}: the file must end in .png or .pdf")
+    if plot_file and not plot_file.lower().endswith((".png", ".pdf", ".svg")):
+        raise UserInputError(f"--plot {plot_file}: the file must end in .png, .pdf or .svg")
     with _busy(as_json, f"simulating {scenario} ..."):
         sc, outcomes = studies.compare_outcomes(
             scenario, values, origin, controllers=names, payload=payload, workers=workers
         )
+    _seed_note(sc, opts["seed"])
     rep = metrics.report(sc, outcomes)
     if plot_file:
         from . import plots
@@ -507,9 +538,15 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     if failed:
         click.echo(f"tdetsm: error: {failed[0]['message']}", err=True)
         sys.exit(2)
+    if all(r["status"] == "diverged" for r in rep["rows"]):
+        first = rep["rows"][0]
+        click.echo(
+            f"tdetsm: every run diverged; {first['controller']}: {first['message']}", err=True
+        )
+        sys.exit(1)
 
 
-@cli.command("tune")
+@cli.command("tune", short_help="Tune the gains by the paper's guideline, without the model.")
 @click.argument("target", shell_complete=complete_target)
 @click.option(
     "--robot",
@@ -585,14 +622,14 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
         click.echo(f"saved: {write_file}")
 
 
-@cli.command()
+@cli.command(short_help="Plot saved runs, a batch or a sweep, as the paper's figures.")
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
 @click.option(
     "--kind",
     type=click.Choice(["tracking", "error", "torque", "tde", "sweep", "batch"]),
-    default="error",
-    show_default=True,
-    help="Which figure (see README, Plots).",
+    help="Which figure (see docs/experiments.md, Plots).  Default: from what the folder "
+    "holds: error for saved runs; for a batch folder, sweep when its grid varies a number, "
+    "else batch.",
 )
 @click.option(
     "--param", help="For --kind sweep: the batch parameter on the x axis (default: the first)."
@@ -601,7 +638,7 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
     "--output",
     "-o",
     type=click.Path(dir_okay=False),
-    help="Image file, .png or .pdf (default: KIND.png in the first folder).",
+    help="Image file, .png, .pdf or .svg (default: KIND.png in the first folder).",
 )
 def plot(paths, kind, param, output):
     """Plot saved runs (several are overlaid) or a batch folder, as the paper's figures.
@@ -610,43 +647,22 @@ def plot(paths, kind, param, output):
     """
     from . import plots
 
+    if output and Path(output).suffix.lower() not in plots.SUFFIXES:  # before the figure
+        raise UserInputError(f"--output {output}: the file must end in .png, .pdf or .svg")
+    kind = kind or ("sweep" if param else plots.choose_kind(list(paths)))
     fig = plots.figure(list(paths), kind, param)
     target = plots.save(fig, output or Path(paths[0]) / f"{kind}.png")
     click.echo(str(target))
 
 
-@cli.command()
+@cli.command(short_help="One run per value of gamma, beta or an M_bar scale.")
 @click.argument("scenario", shell_complete=complete_scenario)
-@click.option(
-    "--gamma",
-    "gamma_values",
-    metavar="VALUES",
-    help="gamma values: START:STOP:STEP or a list 0,0.2,0.4.",
-)
-@click.option("--beta", "beta_values", metavar="VALUES", help="beta values (one for every joint).")
-@click.option("--m-bar", "m_bar_values", metavar="VALUES", help="Scales of the scenario's M_bar.")
+@_sweep_options
 @click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True)
-@click.option("--duration", type=float, help="Trajectory time to simulate, s.")
-@click.option("--payload", type=float, help="Point mass at the end effector, kg (plant only).")
-@click.option(
-    "--robot",
-    shell_complete=complete_robot,
-    help="Robot: a name from `tdetsm robots` or a .urdf path (sets robot.urdf).",
-)
+@_param_options("duration", "payload", "robot", brief=True)
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
-def sweep(
-    scenario,
-    gamma_values,
-    beta_values,
-    m_bar_values,
-    controller,
-    duration,
-    payload,
-    robot,
-    workers,
-    as_json,
-):
+def sweep(scenario, controller, workers, as_json, **opts):
     """One run per value of gamma, beta or an M_bar scale: RMS per column against the value.
 
     gamma = 0 is the sliding-mode law (33), gamma = 1 Jin's law (32).
@@ -655,16 +671,14 @@ def sweep(
     """
     from . import report, studies
 
-    given = [
-        (n, v)
-        for n, v in (("gamma", gamma_values), ("beta", beta_values), ("m-bar", m_bar_values))
-        if v
-    ]
+    given = [(p, text) for p in params.SWEEPABLE if (text := opts.pop(f"{p.name}_values"))]
     if len(given) != 1:
-        raise click.UsageError("give exactly one of --gamma, --beta, --m-bar")
-    param, text = given[0]
+        flags = ", ".join(p.flag for p in params.SWEEPABLE)
+        raise click.UsageError(f"give exactly one of {flags}")
+    swept, text = given[0]
+    param = swept.sweep_name
     values = studies.parse_values(text, f"--{param}")
-    over, origin = _overrides(duration=duration, payload=payload, robot=robot)
+    over, origin = _overrides(**opts)  # the fixed ones: --duration, --payload, --robot
     with _busy(as_json, f"sweeping {param} over {len(values)} values ..."):
         rep = studies.sweep(
             scenario, param, values, over, origin, controller=controller, workers=workers
@@ -672,7 +686,7 @@ def sweep(
     _emit(rep, as_json, report.print_sweep)
 
 
-@cli.command()
+@cli.command(short_help="Fit the friction to the paper's Hsia row, then compare.")
 @click.argument("scenario", shell_complete=complete_scenario)
 @click.option(
     "--max-evals",
@@ -699,13 +713,13 @@ def calibrate(scenario, max_evals, as_json):
     report.print_fit(rep["fit"], console)
 
 
-@cli.command()
+@cli.command(short_help="Every table and gamma sweep of the paper, beside the paper's.")
 @WORKERS
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def reproduce(workers, as_json):
     """Every table of the paper and the gamma sweeps of Figs. 11 and 15, ours beside the paper's.
 
-    Takes a few minutes.
+    Takes about 10 s on 2 cores.
 
     Example: tdetsm reproduce
     """
@@ -720,9 +734,10 @@ def reproduce(workers, as_json):
 
 
 def _console(stderr: bool = False) -> Console:
-    from rich.console import Console  # here: rich takes ~40 ms to import
+    """The console of report.py, the one module that imports rich (~40 ms: imported here)."""
+    from .report import make_console
 
-    return Console(stderr=stderr)
+    return make_console(stderr=stderr)
 
 
 def _emit(rep: dict, as_json: bool, printer) -> None:
@@ -733,24 +748,14 @@ def _emit(rep: dict, as_json: bool, printer) -> None:
         printer(rep, _console())
 
 
-class _busy:
+def _busy(quiet: bool, text: str) -> busy:
     """A spinner on stderr while a study runs (quiet with --json or when stderr is no terminal)."""
+    from .report import busy
 
-    def __init__(self, quiet: bool, text: str):
-        self.status = None if quiet else _console(stderr=True).status(text)
-
-    def __enter__(self):
-        if self.status is not None:
-            self.status.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        if self.status is not None:
-            self.status.__exit__(*exc)
-        return False
+    return busy(text, quiet)
 
 
-@cli.command()
+@cli.command(short_help="Time the simulator: real-time factor and where time goes.")
 @click.argument("scenarios", nargs=-1, shell_complete=complete_scenario)
 @click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True)
 @click.option(

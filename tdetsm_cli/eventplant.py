@@ -25,6 +25,7 @@ module is the reference it is tested against and the fallback where it cannot be
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -69,6 +70,38 @@ def viscous_rate(robot: Robot, viscous: np.ndarray, qs: np.ndarray) -> tuple[flo
         if w[-1] > rate:
             rate, joint = float(w[-1]), int(np.argmax(np.abs(x[:, -1])))
     return rate, joint
+
+
+class StepError(ValueError):
+    """A plant step this integrator cannot take; the message says why (scenarios.py names the
+    file and the key plant.step)."""
+
+
+def choose_step(
+    step: float | str, period: float, robot: Robot, viscous: np.ndarray, poses: np.ndarray
+) -> float:
+    """The RK4 plant step: ``step = "auto"`` gives period / k for the least k with
+    h r <= AUTO_RATE, r the fastest viscous decay over the poses (``viscous_rate``); a step
+    given in s past RK4's stability limit h r <= RK4_LIMIT is refused (the run would blow up).
+    StepError when no step will do (auto past MAX_SUBSTEPS) or the given one is refused."""
+    rate, joint = viscous_rate(robot, viscous, poses)
+    if step == "auto":
+        k = max(1, math.ceil(period * rate / AUTO_RATE - 1e-9))
+        if k > MAX_SUBSTEPS:
+            raise StepError(
+                f'"auto": the viscous friction of joint {robot.joint_names[joint]} '
+                f"decays at {rate:.4g} 1/s, which needs more than {MAX_SUBSTEPS} RK4 steps "
+                'per control period; use integrator = "moreau" (implicit friction)'
+            )
+        return period / k
+    h = float(step)
+    if h * rate > RK4_LIMIT:
+        raise StepError(
+            f"{h:g} s is past RK4's stability limit for the viscous friction of "
+            f"joint {robot.joint_names[joint]} (it decays at {rate:.4g} 1/s: the step must be "
+            f'below {RK4_LIMIT / rate:.3g} s); leave it out ("auto") or make it shorter'
+        )
+    return h
 
 
 def rk4_step(accel, t, q, v, H, k1):

@@ -63,6 +63,17 @@ def diverged_row(name: str, exc: Exception) -> dict:
     }
 
 
+def paper_values(scenario: Scenario, controller: str, payload: float) -> list[float] | None:
+    """The paper's RMS for this controller at this payload: its payload table (Table 5: the
+    proposed control with ``paper.payload.mass``) where the mass is that one, its main table
+    (``paper.rms``, made without payload) at 0 kg, else none (the paper has no such run)."""
+    paper = scenario.paper
+    table = paper.get("payload", {})
+    if table and payload == table["mass"]:
+        return table["rms"] if controller == scenario.proposed else None
+    return paper.get("rms", {}).get(controller) if payload == 0.0 else None
+
+
 def report(scenario: Scenario, outcomes: dict[str, SimulationResult | SimulationDiverged]) -> dict:
     """The comparison of ``outcomes`` (controller name -> result or divergence)."""
     unit = scenario.unit
@@ -73,9 +84,6 @@ def report(scenario: Scenario, outcomes: dict[str, SimulationResult | Simulation
         row["controller"] = name
         row["payload"] = float(mass) if mass else scenario.payload
         rows.append(row)
-    paper = scenario.paper
-    paper_rms = paper.get("rms", {})
-    paper_payload = paper.get("payload", {})
     base = scenario.payload
     ref = next(
         (
@@ -85,21 +93,14 @@ def report(scenario: Scenario, outcomes: dict[str, SimulationResult | Simulation
         ),
         None,
     )
-    paper_ref = paper_rms.get(scenario.proposed)
+    paper_ref = paper_values(scenario, scenario.proposed, base)
     for row in rows:
         name = row["controller"]
         row["label"] = controller_label(name)
         if row["payload"] != base:
             row["label"] += f", {row['payload']:g} kg payload"
         row["ratio"] = _ratio(row["rms"], ref["rms"] if ref else None)
-        if row["payload"] == base:
-            row["paper_rms"] = paper_rms.get(name)
-        elif (
-            paper_payload and name == scenario.proposed and row["payload"] == paper_payload["mass"]
-        ):
-            row["paper_rms"] = paper_payload["rms"]
-        else:
-            row["paper_rms"] = None
+        row["paper_rms"] = paper_values(scenario, name, row["payload"])
         row["paper_ratio"] = _ratio(row["paper_rms"], paper_ref)
     out = {
         "scenario": scenario.name,

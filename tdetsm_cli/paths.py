@@ -38,7 +38,17 @@ def resolve(kind: str, name_or_path: str | Path, suffix: str, error: type[Except
     if shipped.is_file():
         return shipped
     what = {"urdf": "robot", "scenarios": "scenario"}.get(kind, kind)
-    raise error(
-        f"unknown {what} {str(name_or_path)!r}: known {what}s are "
-        f"{', '.join(shipped_names(kind, suffix))}, or give a path to a {suffix} file"
+    raise error(unknown(what, str(name_or_path), shipped_names(kind, suffix), suffix))
+
+
+def unknown(what: str, name: str, known: list[str], suffix: str) -> str:
+    """The message for a name that is none of ``known``: the nearest one first where one is
+    close (difflib's ratio >= 0.6), then the list."""
+    import difflib
+
+    near = difflib.get_close_matches(name, known, n=1)
+    hint = f"did you mean {near[0]!r}? " if near else ""
+    return (
+        f"unknown {what} {name!r}: {hint}known {what}s are {', '.join(known)}, "
+        f"or give a path to a {suffix} file"
     )

@@ -1,9 +1,11 @@
 """The paper's kinds of figure, from saved runs and batch folders (matplotlib, Agg backend).
 
-Every function returns a ``matplotlib.figure.Figure``; ``save(fig, path)`` writes PNG or PDF
-by the file's suffix.  Curves are labelled per run (its controller, and what differs), axes
-carry units: joint angles in deg, positions in mm, torques in N m, errors in the scenario's
-report unit.
+Every function returns a ``matplotlib.figure.Figure``; ``save(fig, path)`` writes PNG, PDF or
+SVG by the file's suffix.  Curves are labelled per run (its controller, and what differs,
+with its unit), axes carry units: joint angles in deg, positions in mm, torques in N m,
+errors in the scenario's report unit.  Overlaid curves differ in colour, dash and width
+(``line_style``: one lying on another leaves both in sight); the legend is the figure's,
+under the panels, never over the data.
 
     tracking   desired and actual trajectory per joint (Figs. 7, 14, 18); for an
                end-effector scenario also the desired and actual path in the plane
@@ -11,15 +13,19 @@ report unit.
     error      tracking error per joint or axis (Figs. 7, 14, 18)
     torque     applied torque per joint, runs overlaid (Figs. 18-19: with and without payload)
     tde        soft and hard nonlinearity with their TDE errors (Fig. 3), and the injection
-               and TSM torques (Fig. 5), per joint
+               and TSM torques (Fig. 5), per joint; several runs side by side, not overlaid
     sweep      RMS error against a batch parameter, mean and spread over seeds (Figs. 11, 15)
-    batch      RMS error per controller over a batch, mean and spread (bars)
+    batch      RMS error per controller at each grid point, mean and spread over the seeds
+
+Without a kind (``choose_kind``): error for saved runs; for a batch folder, sweep when its
+grid varies a number, else batch.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -27,7 +33,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from .batchfile import lookup, show_value
+from .batchfile import ALIASES, lookup, show_value
 from .errors import UserInputError
 from .saved import load_run
 from .scenarios import UNIT_LABELS, UNITS
@@ -35,7 +41,80 @@ from .summary import columns_and_unit, summarize
 
 KINDS = ("tracking", "error", "torque", "tde", "sweep", "batch")
 RUN_KINDS = ("tracking", "error", "torque", "tde")
+SUFFIXES = (".png", ".pdf", ".svg")
 DEG = 180.0 / math.pi
+
+# The unit of a scenario key as a plotted value (legends, axes, ticks); a key missing here is
+# a pure number (gamma, a seed).  Keys as in the scenario files, or the batch's short names.
+PARAM_UNITS = {
+    "robot.payload": "kg",
+    "control.m_bar": "kg m^2",
+    "control.k_p": "1/s^2",
+    "control.k_d": "1/s",
+    "control.beta": "(rad/s^2)/(rad/s)^gamma",
+    "control.lpf_cutoff": "rad/s",
+    "control.period": "s",
+    "run.duration": "s",
+    "plant.step": "s",
+    "startup.hold": "s",
+    "friction.coulomb": "N m",
+    "friction.static": "N m",
+    "friction.viscous": "N m s/rad",
+}
+
+
+def unit_of(name: str) -> str:
+    """The unit of a scenario key or a batch parameter ("" for a pure number)."""
+    return PARAM_UNITS.get(ALIASES.get(name, name), "")
+
+
+def quantity(name: str, value) -> str:
+    """``payload = 2.15 kg``: a parameter's short name, value and unit."""
+    unit = unit_of(name)
+    return f"{name.split('.')[-1]} = {show_value(value)}" + (f" {unit}" if unit else "")
+
+
+def axis_label(name: str) -> str:
+    """``payload (kg)``: a parameter on an axis."""
+    unit = unit_of(name)
+    return f"{name} ({unit})" if unit else name
+
+
+LINESTYLES = ("-", "--", "-.", ":")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
+def line_style(k: int, markers: bool = False) -> dict:
+    """The k-th of curves overlaid on one axes: its own colour and dash pattern (and marker),
+    drawn above the curves before it and narrower than they are, so that a curve lying on
+    another (Hsia's line of a gamma sweep, which ignores gamma) leaves both in sight."""
+    style = {
+        "color": f"C{k % 10}",
+        "linestyle": LINESTYLES[k % len(LINESTYLES)],
+        "linewidth": max(0.6, 1.8 - 0.4 * k),
+        "zorder": 2 + k,
+    }
+    if markers:
+        style.update(marker=MARKERS[k % len(MARKERS)], markersize=max(3.0, 8.0 - 1.5 * k))
+    return style
+
+
+def legend(fig, ncols: int = 3) -> None:
+    """One legend for the figure, under the panels (never over the data): the curves of
+    every panel, each label once, in the order first drawn."""
+    entries: dict[str, object] = {}
+    for ax in fig.axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+    if entries:
+        fig.legend(
+            list(entries.values()),
+            list(entries),
+            loc="outside lower center",
+            ncols=min(ncols, len(entries)),
+            fontsize=7,
+            frameon=False,
+        )
 
 
 class SavedRun:
@@ -48,19 +127,28 @@ class SavedRun:
         self.space = self.meta["space"]
 
     def label(self, others: list[SavedRun]) -> str:
-        """The controller, and the parameters that differ between the runs plotted."""
+        """The controller, and the parameters that differ between the runs plotted, with
+        their units."""
         text = self.meta["controller"]
         keys = sorted({k for r in others for k in r.meta["overrides"]} - {"run.seed"})
         diff = [k for k in keys if len({json.dumps(r.value(k)) for r in others}) > 1]
         if len({r.meta["seed"] for r in others}) > 1:
             diff.append("run.seed")
-        extra = [f"{k.split('.')[-1]} = {show_value(self.value(k))}" for k in diff]
-        return ", ".join([text, *extra])
+        return ", ".join([text, *(quantity(k, self.value(k)) for k in diff)])
 
     def value(self, dotted: str):
         """A scenario value of the run as it ran (from the resolved tables)."""
         value = lookup(self.meta["resolved"], dotted)
         return self.meta["overrides"].get(dotted) if value is None else value
+
+
+def labels(runs: list[SavedRun]) -> list[str]:
+    """The runs' curve labels; runs that nothing tells apart get their folder's name too."""
+    out = [r.label(runs) for r in runs]
+    return [
+        f"{text} ({r.folder.name})" if out.count(text) > 1 else text
+        for text, r in zip(out, runs, strict=True)
+    ]
 
 
 def _runs(paths: list[Path]) -> list[SavedRun]:
@@ -71,6 +159,11 @@ def _runs(paths: list[Path]) -> list[SavedRun]:
         elif (p / "runs").is_dir():  # a batch folder saved with save_series
             runs.extend(
                 SavedRun(q) for q in sorted((p / "runs").iterdir()) if (q / "run.npz").exists()
+            )
+        elif (p / "results.csv").exists():
+            raise UserInputError(
+                f"{p}: a batch folder without saved runs (runs/, save_series = true): "
+                "--kind sweep or batch plots its results"
             )
         else:
             raise UserInputError(f"{p}: not a saved run (run.npz) nor a batch folder with runs/")
@@ -85,15 +178,15 @@ def _runs(paths: list[Path]) -> list[SavedRun]:
 MAX_COLUMNS = 3  # panels side by side; a 6-joint arm gets two rows of three
 
 
-def _grid(n: int, rows: int = 1, width: float = 4.2, height: float = 2.6):
-    """n panels (each ``rows`` axes high), at most MAX_COLUMNS side by side.  Returns the
-    figure and ``at(row, i)``: panel i's axes of that row."""
-    cols = min(n, MAX_COLUMNS)
+def _grid(n: int, rows: int = 1, width: float = 4.2, height: float = 2.6, cols: int | None = None):
+    """n panels (each ``rows`` axes high), at most MAX_COLUMNS (or ``cols``) side by side.
+    Returns the figure and ``at(row, i)``: panel i's axes of that row."""
+    cols = cols or min(n, MAX_COLUMNS)
     blocks = math.ceil(n / cols)
     fig, axes = plt.subplots(
         rows * blocks,
         cols,
-        figsize=(width * cols, height * rows * blocks),
+        figsize=(width * cols, height * rows * blocks + 0.5),  # + the legend's strip
         squeeze=False,
         layout="constrained",
     )
@@ -111,24 +204,26 @@ def tracking(runs: list[SavedRun]):
     first = runs[0]
     joints = first.meta["joints"]
     cart = first.space == "cartesian"
+    names = labels(runs)
+    desired = {"color": "k", "linestyle": (0, (4, 3)), "linewidth": 0.8, "zorder": 50}
     fig, at = _grid(len(joints) + (1 if cart else 0))
     for i, name in enumerate(joints):
         ax = at(0, i)
-        ax.plot(first.a["t"], first.a["q_des"][:, i] * DEG, "k--", lw=1.0, label="desired")
-        for r in runs:
-            ax.plot(r.a["t"], r.a["q"][:, i] * DEG, lw=0.9, label=r.label(runs))
+        # the desired curve on top, thin and dashed: the actual ones lie on it when they track
+        ax.plot(first.a["t"], first.a["q_des"][:, i] * DEG, label="desired", **desired)
+        for k, (r, lab) in enumerate(zip(runs, names, strict=True)):
+            ax.plot(r.a["t"], r.a["q"][:, i] * DEG, label=lab, **line_style(k))
         ax.set(title=f"joint {name}", xlabel="t (s)", ylabel=f"{name} (deg)")
-        ax.legend(fontsize=7)
     if cart:  # the end-effector path in the plane of the first two axes
         ax = at(0, len(joints))
         cols = first.meta["columns"]
-        for r in runs:
+        for k, (r, lab) in enumerate(zip(runs, names, strict=True)):
             x_des, x = _positions(r)
-            ax.plot(x[:, 0] * 1e3, x[:, 1] * 1e3, lw=0.9, label=r.label(runs))
-        ax.plot(x_des[:, 0] * 1e3, x_des[:, 1] * 1e3, "k--", lw=1.0, label="desired")
+            ax.plot(x[:, 0] * 1e3, x[:, 1] * 1e3, label=lab, **line_style(k))
+        ax.plot(x_des[:, 0] * 1e3, x_des[:, 1] * 1e3, label="desired", **desired)
         ax.set(title="end-effector path", xlabel=f"{cols[0]} (mm)", ylabel=f"{cols[1]} (mm)")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(fontsize=7)
+    legend(fig)
     return fig
 
 
@@ -145,51 +240,87 @@ def error(runs: list[SavedRun]):
     first = runs[0]
     cols = first.meta["columns"]
     scale, unit = UNITS[first.unit], UNIT_LABELS[first.unit]
+    names = labels(runs)
     fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
         ax = at(0, i)
-        for r in runs:
-            ax.plot(r.a["t"], r.a["error"][:, i] * scale, lw=0.8, label=r.label(runs))
-        ax.axhline(0.0, color="0.6", lw=0.5)
+        for k, (r, lab) in enumerate(zip(runs, names, strict=True)):
+            ax.plot(r.a["t"], r.a["error"][:, i] * scale, label=lab, **line_style(k))
+        ax.axhline(0.0, color="0.6", lw=0.5, zorder=1)
         ax.set(title=f"tracking error {c}", xlabel="t (s)", ylabel=f"e {c} ({unit})")
-        ax.legend(fontsize=7)
+    legend(fig)
     return fig
 
 
 def torque(runs: list[SavedRun]):
     joints = runs[0].meta["joints"]
+    names = labels(runs)
     fig, at = _grid(len(joints))
     for i, name in enumerate(joints):
         ax = at(0, i)
-        for r in runs:
-            ax.plot(r.a["t"], r.a["tau"][:, i], lw=0.8, label=r.label(runs))
+        for k, (r, lab) in enumerate(zip(runs, names, strict=True)):
+            ax.plot(r.a["t"], r.a["tau"][:, i], label=lab, **line_style(k))
         ax.set(title=f"control input, joint {name}", xlabel="t (s)", ylabel=f"tau {name} (N m)")
-        ax.legend(fontsize=7)
+    legend(fig)
     return fig
+
+
+# Fig. 3 and 5 per joint, a row each: (title, (array, legend label) for the term and its
+# TDE error or its partner).  Each row has its own two colours, so one legend serves all.
+TDE_ROWS = (
+    (
+        "soft terms (Fig. 3a)",
+        ("soft", "S, soft terms (N m)"),
+        ("tde_error_soft", "S - S(t-L) (N m)"),
+    ),
+    (
+        "hard terms (Fig. 3b)",
+        ("hard", "H, hard terms (N m)"),
+        ("tde_error_hard", "H - H(t-L) (N m)"),
+    ),
+    ("injection, TSM (Fig. 5)", ("injection", "M_bar u0 (N m)"), ("correction", "TSM term (N m)")),
+)
 
 
 def tde(runs: list[SavedRun]):
-    """Fig. 3 (soft and hard terms, their TDE errors) and Fig. 5 (injection, TSM torque)."""
+    """Fig. 3 (soft and hard terms, their TDE errors) and Fig. 5 (injection, TSM torque), per
+    joint.  Several runs are not overlaid (their TDE errors, noise-like, would fill the axes
+    as one block): each run has its own column of panels, the joints one under another, and
+    a joint's panels share their y axis from run to run."""
     joints = runs[0].meta["joints"]
-    fig, at = _grid(len(joints), rows=3, height=2.3)
-    for i, name in enumerate(joints):
-        for r in runs:
-            lab = r.label(runs)
-            a = at(0, i)
-            a.plot(r.a["t"], r.a["soft"][:, i], lw=0.8, label=f"S, {lab}")
-            a.plot(r.a["t"], r.a["tde_error_soft"][:, i], lw=0.8, label=f"S - S(t-L), {lab}")
-            b = at(1, i)
-            b.plot(r.a["t"], r.a["hard"][:, i], lw=0.8, label=f"H, {lab}")
-            b.plot(r.a["t"], r.a["tde_error_hard"][:, i], lw=0.8, label=f"H - H(t-L), {lab}")
-            c = at(2, i)
-            c.plot(r.a["t"], r.a["injection"][:, i], lw=0.8, label=f"M_bar u0, {lab}")
-            c.plot(r.a["t"], r.a["correction"][:, i], lw=0.8, label=f"TSM, {lab}")
-        at(0, i).set(title=f"{name}: soft terms (Fig. 3a)", ylabel="N m")
-        at(1, i).set(title=f"{name}: hard terms (Fig. 3b)", ylabel="N m")
-        at(2, i).set(title=f"{name}: injection, TSM (Fig. 5)", xlabel="t (s)", ylabel="N m")
-        for row in range(3):
-            at(row, i).legend(fontsize=6)
+    names = labels(runs)
+    many = len(runs) > 1
+    fig, at = _grid(len(joints) * len(runs), rows=3, height=2.3, cols=len(runs) if many else None)
+    for j, name in enumerate(joints):
+        for k, (r, lab) in enumerate(zip(runs, names, strict=True)):
+            panel = j * len(runs) + k
+            for row, (title, (main, main_label), (other, other_label)) in enumerate(TDE_ROWS):
+                ax = at(row, panel)
+                t = r.a["t"]
+                # the partner (a TDE error, the TSM term: it chatters at the control rate)
+                # thin and light under the term, which stays in sight on top of it
+                ax.plot(t, r.a[main][:, j], color=f"C{2 * row}", lw=1.1, zorder=3, label=main_label)
+                ax.plot(
+                    t,
+                    r.a[other][:, j],
+                    color=f"C{2 * row + 1}",
+                    lw=0.5,
+                    alpha=0.6,
+                    zorder=2,
+                    label=other_label,
+                )
+                ax.set(title=f"{name}: {title}" + (f"\n{lab}" if many else ""), ylabel="N m")
+                if row == 2:
+                    ax.set_xlabel("t (s)")
+                if k:
+                    ax.sharey(at(row, j * len(runs)))
+    legend(fig, ncols=2)
     return fig
+
+
+def _varied(rep: dict) -> list[str]:
+    """The batch parameters that take more than one value over the groups."""
+    return [p for p in rep["parameters"] if len({json.dumps(g[p]) for g in rep["groups"]}) > 1]
 
 
 def sweep(folder: Path, param: str | None = None):
@@ -199,7 +330,7 @@ def sweep(folder: Path, param: str | None = None):
     params = rep["parameters"]
     if not params:
         raise UserInputError(f"{folder}: the batch has no parameter to plot against")
-    varied = [p for p in params if len({json.dumps(g[p]) for g in rep["groups"]}) > 1]
+    varied = _varied(rep)
     param = param or (varied or params)[0]
     if param not in params:
         raise UserInputError(
@@ -215,7 +346,7 @@ def sweep(folder: Path, param: str | None = None):
     fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
         ax = at(0, i)
-        for line in lines:
+        for k, line in enumerate(lines):
             gs = [
                 g
                 for g in rep["groups"]
@@ -228,66 +359,124 @@ def sweep(folder: Path, param: str | None = None):
                 continue
             name = line[1] if one_scenario else f"{line[0]} {line[1]}"
             name = ", ".join(
-                [name]
-                + [
-                    f"{o} = {show_value(json.loads(v))}"
-                    for o, v in zip(others, line[2:], strict=True)
-                ]
+                [name] + [quantity(o, json.loads(v)) for o, v in zip(others, line[2:], strict=True)]
             )
             ax.errorbar(
                 [g[param] for g in gs],
                 [g["rms"][c]["mean"] for g in gs],
                 yerr=[g["rms"][c]["std"] for g in gs],
-                marker="o",
-                ms=3,
                 capsize=2,
                 label=name,
+                **line_style(k, markers=True),
             )
-        ax.set(title=f"RMS error {c} against {param}", xlabel=param, ylabel=f"RMS {c} ({unit})")
-        ax.legend(fontsize=6)
+        ax.set(
+            title=f"RMS error {c} against {param}",
+            xlabel=axis_label(param),
+            ylabel=f"RMS {c} ({unit})",
+        )
+    legend(fig)
     fig.suptitle("mean over the seeds, bars: one standard deviation", fontsize=8)
     return fig
 
 
 def batch(folder: Path):
-    """Mean RMS per controller over every run of the batch, with one standard deviation."""
-    rep = summarize(folder, [])
+    """Mean RMS per controller at each point of the batch's grid (the runs that differ only in
+    their seed), with bars of one standard deviation over those seeds."""
+    rep = summarize(folder)  # grouped by every parameter: the spread is over the seeds
     cols, unit = columns_and_unit(rep)
     unit = unit or "report unit"
-    fig, at = _grid(len(cols))
+    varied = _varied(rep)
+    scenarios = list(dict.fromkeys(g["scenario"] for g in rep["groups"]))
+    controllers = list(dict.fromkeys(g["controller"] for g in rep["groups"]))
+
+    def point(g) -> tuple:
+        return (g["scenario"], *(json.dumps(g[p]) for p in varied))
+
+    points = list(dict.fromkeys(point(g) for g in rep["groups"]))
+    ticks = [
+        "\n".join(
+            ([pt[0]] if len(scenarios) > 1 else [])
+            + [quantity(p, json.loads(v)) for p, v in zip(varied, pt[1:], strict=True)]
+        )
+        or pt[0]
+        for pt in points
+    ]
+    wide = 0.8 / len(controllers)
+    fig, at = _grid(len(cols), width=max(4.2, 1.1 * len(points) + 1.5))
     for i, c in enumerate(cols):
         ax = at(0, i)
-        gs = [g for g in rep["groups"] if c in g["rms"]]
-        x = range(len(gs))
-        for k, g in zip(x, gs, strict=True):
+        for k, name in enumerate(controllers):
+            at_point = {point(g): g for g in rep["groups"] if g["controller"] == name}
+            got = [at_point.get(pt) for pt in points]
+            st = [g["rms"][c] if g and c in g["rms"] else None for g in got]
             ax.bar(
-                k,
-                g["rms"][c]["mean"],
-                yerr=g["rms"][c]["std"],
+                [x + (k - (len(controllers) - 1) / 2) * wide for x in range(len(points))],
+                [s["mean"] if s else math.nan for s in st],
+                wide,
+                yerr=[s["std"] if s else 0.0 for s in st],
                 capsize=3,
-                label=f"{g['controller']} ({g['runs']} runs)",
+                color=f"C{k % 10}",
+                label=name,
             )
-        ax.set_xticks(list(x), [g["controller"] for g in gs])
-        ax.set(title=f"RMS error {c} over the batch", ylabel=f"RMS {c} ({unit})")
-        ax.legend(fontsize=7)
+        ax.set_xticks(range(len(points)), ticks, fontsize=7)
+        ax.set(title=f"RMS error {c}", ylabel=f"RMS {c} ({unit})")
+    legend(fig)
+    seeds = sorted({g["runs"] for g in rep["groups"]})
+    fig.suptitle(
+        f"mean over the seeds at each point ({'-'.join(map(str, (seeds[0], seeds[-1])))} runs"
+        f" each), bars: one standard deviation over those seeds"
+        if len(seeds) > 1
+        else f"mean over the {seeds[0]} seeds at each point, bars: one standard deviation",
+        fontsize=8,
+    )
     return fig
 
 
-def figure(paths: list[str | Path], kind: str, param: str | None = None):
-    """The figure of ``kind`` for saved runs (several overlay) or a batch folder."""
-    if kind not in KINDS:
-        raise UserInputError(f"--kind {kind}: one of {', '.join(KINDS)}")
-    paths = [Path(p) for p in paths]
-    for p in paths:
+def choose_kind(paths: Sequence[str | Path]) -> str:
+    """The figure a folder calls for when --kind is not given: the tracking error of saved
+    runs; of a batch folder (results.csv), the RMS against its parameter when the grid
+    varies a number (a sweep), else the RMS per controller (batch)."""
+    folders = [Path(p) for p in paths]
+    if all((p / "run.npz").exists() for p in folders):
+        return "error"
+    for p in folders:
+        if (p / "results.csv").exists():
+            if len(folders) > 1:
+                raise UserInputError(
+                    f"{p}: a batch folder is plotted alone (one folder with results.csv)"
+                )
+            rep = summarize(p)
+            numeric = [
+                v
+                for v in _varied(rep)
+                if all(isinstance(g[v], (int, float)) for g in rep["groups"])
+            ]
+            return "sweep" if numeric else "batch"
+    bad = next(p for p in folders if not (p / "run.npz").exists())
+    raise UserInputError(
+        f"{bad}: not a saved run (run.npz) nor a batch folder (results.csv)"
+        if bad.is_dir()
+        else f"{bad}: no such folder (a saved run or a batch results folder)"
+    )
+
+
+def figure(paths: Sequence[str | Path], kind: str | None = None, param: str | None = None):
+    """The figure of ``kind`` for saved runs (several overlay) or a batch folder; with no
+    ``kind``, the one the folders call for (``choose_kind``)."""
+    folders = [Path(p) for p in paths]
+    for p in folders:
         if not p.is_dir():
             raise UserInputError(f"{p}: no such folder (a saved run or a batch results folder)")
+    kind = kind or ("sweep" if param else choose_kind(folders))
+    if kind not in KINDS:
+        raise UserInputError(f"--kind {kind}: one of {', '.join(KINDS)}")
     if kind in RUN_KINDS:
         return {"tracking": tracking, "error": error, "torque": torque, "tde": tde}[kind](
-            _runs(paths)
+            _runs(folders)
         )
-    if len(paths) != 1 or not (paths[0] / "results.csv").exists():
+    if len(folders) != 1 or not (folders[0] / "results.csv").exists():
         raise UserInputError(f"--kind {kind}: needs one batch folder with results.csv")
-    return sweep(paths[0], param) if kind == "sweep" else batch(paths[0])
+    return sweep(folders[0], param) if kind == "sweep" else batch(folders[0])
 
 
 def comparison(sc, outcomes: dict):
@@ -297,19 +486,22 @@ def comparison(sc, outcomes: dict):
     fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
         ax = at(0, i)
-        for key, res in outcomes.items():
+        for k, (key, res) in enumerate(outcomes.items()):
             if hasattr(res, "error"):
-                ax.plot(res.t, res.error[:, i] * scale, lw=0.8, label=key)
-        ax.axhline(0.0, color="0.6", lw=0.5)
+                name, _, mass = key.partition("@")
+                lab = f"{name}, payload = {float(mass):g} kg" if mass else name
+                ax.plot(res.t, res.error[:, i] * scale, label=lab, **line_style(k))
+        ax.axhline(0.0, color="0.6", lw=0.5, zorder=1)
         ax.set(title=f"{sc.name}: tracking error {c}", xlabel="t (s)", ylabel=f"e {c} ({unit})")
-        ax.legend(fontsize=7)
+    legend(fig)
     return fig
 
 
 def save(fig, path: str | Path) -> Path:
+    """Write ``fig`` as PNG, PDF or SVG, by the file's suffix."""
     path = Path(path)
-    if path.suffix.lower() not in (".png", ".pdf"):
-        raise UserInputError(f"--output {path}: the file must end in .png or .pdf")
+    if path.suffix.lower() not in SUFFIXES:
+        raise UserInputError(f"--output {path}: the file must end in .png, .pdf or .svg")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)
     plt.close(fig)

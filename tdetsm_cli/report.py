@@ -1,15 +1,60 @@
 """Rendering for people: rich tables of a comparison, a run and a benchmark.
 
-The only module that touches rich.  It takes the plain dicts of ``metrics`` and prints them.
+The only module that imports rich (tests/test_console.py holds it to that): the console every
+command prints through (``make_console``), the spinner (``busy``) and the progress bar
+(``batch_progress``) are here too.  It takes the plain dicts of ``metrics`` and prints them.
+
+Tables fit the console: a value is never split over lines nor cut to "...", a header only
+wraps at its spaces.  A table too wide for the console is printed in parts that repeat its
+key columns (``print_table``); a comparison turns to a row per controller and column.
 """
 
 from __future__ import annotations
 
+import os
+from typing import TYPE_CHECKING
+
+from rich.cells import cell_len
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from rich.console import RenderableType
+    from rich.progress import Progress
+    from rich.table import Column
 
 # The batch and scenario helpers (numpy, Pinocchio) are imported by the printers that use
 # them: `tdetsm robots` prints its table without loading the scenarios.
+
+
+def make_console(stderr: bool = False) -> Console:
+    """The console a command prints through (stdout, or stderr for the spinner and progress).
+
+    NO_COLOR set and not empty (no-color.org) means no escape code at all, even on a terminal
+    or with FORCE_COLOR: rich's own reading of NO_COLOR drops the colours but keeps bold, dim
+    and italic, so the colour system is switched off instead."""
+    plain = os.environ.get("NO_COLOR", "") != ""
+    return Console(stderr=stderr, color_system=None if plain else "auto")
+
+
+class busy:
+    """A spinner on stderr while a study runs; nothing when ``quiet`` (--json)."""
+
+    def __init__(self, text: str, quiet: bool):
+        self.status = None if quiet else make_console(stderr=True).status(text)
+
+    def __enter__(self):
+        if self.status is not None:
+            self.status.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        if self.status is not None:
+            self.status.__exit__(*exc)
+        return False
 
 
 def _fmt(x: float | None, digits: int = 4) -> str:
@@ -22,78 +67,271 @@ def _fmt(x: float | None, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
-def _pair(ours, paper, digits: int = 4) -> str:
-    text = _fmt(ours, digits)
-    return text if paper is None else f"{text} [cyan]/ {_fmt(paper, digits)}[/cyan]"
+# --- tables that fit ----------------------------------------------------------------------
 
 
-WIDE = 3  # columns (joints or axes) beyond which a comparison is printed a joint per row
+def _plain(cell: RenderableType) -> str:
+    """The text of a cell or header as printed (markup removed)."""
+    if isinstance(cell, Text):
+        return cell.plain
+    return Text.from_markup(cell).plain if isinstance(cell, str) else ""
 
 
-def comparison_table(rep: dict) -> Table:
-    """Controllers as rows and columns as columns; a joint per row beyond WIDE columns (a
-    7-joint arm's 14 cells a row do not fit a terminal)."""
-    cols = rep["columns"]
-    has_paper = any(r.get("paper_rms") for r in rep["rows"])
-    vs = " / paper" if has_paper else ""
-    table = Table(
-        title=f"{rep['scenario']}: RMS tracking error ({rep['unit']})",
-        caption=(
-            f"{rep['error']}.  RMS over the trajectory (t >= 0){vs}; "
-            f"x = ratio to the {rep['proposed']} row{vs}."
-        ),
-        caption_justify="left",
-        min_width=76,
-    )
-    none = [None] * len(cols)
+def _lines(column: Column, header: bool = True) -> list[str]:
+    cells = [column.header, *column.cells] if header else list(column.cells)
+    return [line for cell in cells for line in _plain(cell).split("\n")]
 
-    def cells(row):
-        """The row's RMS and ratio cells, column by column (None for a run that diverged)."""
-        if row["status"] != "ok":
-            return None
-        paper, paper_ratio = row.get("paper_rms") or none, row.get("paper_ratio") or none
-        return (
-            [_pair(x, p) for x, p in zip(row["rms"], paper, strict=True)],
-            [_pair(x, p, 3) for x, p in zip(row["ratio"] or none, paper_ratio, strict=True)],
-        )
 
-    if len(cols) > WIDE:
-        table.caption = table.caption.replace(
-            f"the {rep['proposed']} row", f"the {rep['proposed']} column"
-        )
-        table.add_column("joint", no_wrap=True)
-        for row in rep["rows"]:
-            table.add_column(f"{row['label']}{vs}", justify="right")
-            table.add_column("x", justify="right")
-        per = [cells(row) for row in rep["rows"]]
-        for j, c in enumerate(cols):
-            line = [c]
-            for row, got in zip(rep["rows"], per, strict=True):
-                line += (
-                    [got[0][j], got[1][j]]
-                    if got
-                    else (
-                        [f"[red]diverged at t = {row['t']:.3f} s[/red]", ""] if j == 0 else ["", ""]
-                    )
-                )
-            table.add_row(*line)
-        return table
-    table.add_column("controller", no_wrap=True)
-    for c in cols:
-        table.add_column(f"{c}{vs}", justify="right")
-    for c in cols:
-        table.add_column(f"x {c}{vs}", justify="right")
-    for row in rep["rows"]:
-        got = cells(row)
-        if got is None:
-            table.add_row(row["label"], f"[red]diverged at t = {row['t']:.3f} s[/red]")
-            continue
-        table.add_row(row["label"], *got[0], *got[1])
+def keep_values(table: Table, labels: int = 1) -> Table:
+    """Make every column after the first ``labels`` at least as wide as its widest value, so
+    that rich wraps the labels and the headers (at their spaces) before it splits a number.
+    Call it once the rows are in."""
+    for column in table.columns[labels:]:
+        widest = max((cell_len(line) for line in _lines(column, header=False)), default=1)
+        column.min_width = max(column.min_width or 0, widest)
     return table
 
 
+def _column_width(column: Column, natural: bool = False) -> int:
+    """The narrowest the column prints without cutting a value or splitting a word of it or
+    of its header: its min_width, its widest line when it does not wrap, else its longest
+    word.  ``natural``: the width it takes unwrapped (its widest line)."""
+    lines = _lines(column)
+    if natural or column.no_wrap:
+        need = max((cell_len(line) for line in lines), default=1)
+    else:
+        need = max((cell_len(word) for line in lines for word in line.split()), default=1)
+    return max(need, column.min_width or 0)
+
+
+def min_width(table: Table) -> int:
+    """The narrowest the table prints whole: every column as ``_column_width``, plus one
+    space of padding each side and the box's vertical lines."""
+    return 1 + sum(_column_width(c) + 3 for c in table.columns)
+
+
+def fit(table: Table, width: int) -> bool:
+    """Fix the widths of ``table``'s columns so that it is at most ``width`` wide with no
+    value split and no word cut; False (and nothing changed) when it cannot be.
+
+    Rich would narrow the widest wrapping columns below their longest word (and cut it to
+    "..."): instead every column gets its narrowest width, and the room left goes to the
+    columns that need the least of it to print unwrapped, so most headers stay on one
+    line and a long label wraps."""
+    lo = [_column_width(c) for c in table.columns]
+    hi = [_column_width(c, natural=True) for c in table.columns]
+    frame = 1 + 3 * len(table.columns)  # the box's lines and each cell's two spaces
+    if frame + sum(hi) <= width:
+        return True  # rich prints it unwrapped
+    if frame + sum(lo) > width:
+        return False
+    widths, room = list(lo), width - frame - sum(lo)
+    for i in sorted(range(len(lo)), key=lambda i: hi[i] - lo[i]):
+        more = min(hi[i] - lo[i], room)
+        widths[i] += more
+        room -= more
+    for column, w in zip(table.columns, widths, strict=True):
+        column.width = w
+    return True
+
+
+def _part(table: Table, columns: Sequence[Column], title, caption) -> Table:
+    """A table of some of ``table``'s columns, their rows and row styles."""
+    part = Table(title=title, caption=caption, caption_justify=table.caption_justify)
+    for c in columns:
+        part.add_column(
+            c.header,
+            justify=c.justify,
+            vertical=c.vertical,
+            overflow=c.overflow,
+            no_wrap=c.no_wrap,
+            min_width=c.min_width,
+            style=c.style,
+        )
+    cells = [list(c.cells) for c in columns]
+    for i, row in enumerate(table.rows):
+        part.add_row(*(col[i] for col in cells), style=row.style, end_section=row.end_section)
+    return part
+
+
+def split_table(
+    table: Table, width: int, keys: int = 1, blocks: Sequence[Sequence[int]] | None = None
+) -> list[Table]:
+    """``table`` as parts no wider than ``width``, each with the first ``keys`` columns and as
+    many of the others as fit, in order.  ``blocks`` (lists of column indices) are kept in
+    one part when they fit in one.  The first part has the title, the last the caption."""
+    n = len(table.columns)
+    groups = [list(b) for b in blocks] if blocks else [[i] for i in range(keys, n)]
+    base = 1 + sum(_column_width(table.columns[i]) + 3 for i in range(keys))
+    cost = [_column_width(c) + 3 for c in table.columns]
+    parts: list[list[int]] = [[]]
+    used = base
+    for group in groups:
+        need = sum(cost[i] for i in group)
+        if parts[-1] and used + need > width:
+            parts.append([])
+            used = base
+        if used + need <= width:
+            parts[-1] += group
+            used += need
+            continue
+        for i in group:  # a block wider than a part: its columns one by one
+            if parts[-1] and used + cost[i] > width:
+                parts.append([])
+                used = base
+            parts[-1].append(i)
+            used += cost[i]
+    title = table.title
+    more = f"{title} (continued)" if isinstance(title, str) else None
+    return [
+        _part(
+            table,
+            [table.columns[i] for i in [*range(keys), *chosen]],
+            title if k == 0 else more,
+            table.caption if k == len(parts) - 1 else None,
+        )
+        for k, chosen in enumerate(parts)
+    ]
+
+
+def print_table(
+    table: Table,
+    console: Console,
+    keys: int = 1,
+    blocks: Sequence[Sequence[int]] | None = None,
+) -> None:
+    """Print ``table`` whole if it fits the console, else in parts (``split_table``)."""
+    if fit(table, console.width):
+        console.print(table)
+        return
+    for part in split_table(table, console.width, keys, blocks):
+        fit(part, console.width)
+        console.print(part)
+
+
+# --- comparisons --------------------------------------------------------------------------
+
+
+WIDE = 3  # columns (joints or axes) beyond which a comparison is printed a joint per row
+PAPER = "cyan"  # the style of the paper's rows and columns
+
+
+def _diverged(row: dict) -> str:
+    return f"{row['label']}\n[red]diverged at t = {row['t']:.3f} s[/red]"
+
+
+def _cells(row: dict, n: int) -> tuple[list[str], list[str], list[str], list[str]] | None:
+    """A row's RMS, ratio, paper RMS and paper ratio, formatted per column (None when the
+    run did not finish; "-" where there is no value)."""
+    if row["status"] != "ok":
+        return None
+    none = [None] * n
+    return (
+        [_fmt(x) for x in row["rms"]],
+        [_fmt(x, 3) for x in row["ratio"] or none],
+        [_fmt(x) for x in row.get("paper_rms") or none],
+        [_fmt(x, 3) for x in row.get("paper_ratio") or none],
+    )
+
+
+def comparison_table(rep: dict, width: int = 80) -> Table:
+    """The comparison as a table no wider than ``width`` where it can be.
+
+    Up to WIDE columns: controllers as rows, the RMS and the ratio of every column side by
+    side, the paper's values on a row of their own under each controller's.  Beyond WIDE
+    columns: a joint per row and a controller per column pair.  When that is too wide: a row
+    per controller and column (``comparison_long``)."""
+    cols = rep["columns"]
+    has_paper = any(r.get("paper_rms") for r in rep["rows"])
+    paper_rows = "; the paper's under each row" if has_paper else ""
+    table = Table(
+        title=f"{rep['scenario']}: RMS tracking error ({rep['unit']})",
+        caption=(
+            f"{rep['error']}.  RMS over the trajectory (t >= 0); x = ratio to the "
+            f"{rep['proposed']} row{paper_rows}."
+        ),
+        caption_justify="left",
+        min_width=min(76, width),
+    )
+    per = [_cells(row, len(cols)) for row in rep["rows"]]
+    if len(cols) > WIDE:
+        assert isinstance(table.caption, str)
+        table.caption = table.caption.replace(
+            f"the {rep['proposed']} row", f"the {rep['proposed']} column"
+        ).replace("under each row", "under each joint's")
+        table.add_column("joint")
+        for row in rep["rows"]:
+            table.add_column(row["label"], justify="right")
+            table.add_column("x", justify="right")
+        for j, c in enumerate(cols):
+            line, paper = [c], [f"[{PAPER}]paper[/{PAPER}]"]
+            for row, got in zip(rep["rows"], per, strict=True):
+                if got is None:
+                    line += [f"[red]diverged at t = {row['t']:.3f} s[/red]" if j == 0 else "", ""]
+                    paper += ["", ""]
+                else:
+                    line += [got[0][j], got[1][j]]
+                    paper += [got[2][j], got[3][j]]
+            table.add_row(*line)
+            if has_paper:
+                table.add_row(*paper, style=PAPER)
+    else:
+        table.add_column("controller")
+        for c in cols:
+            table.add_column(c, justify="right")
+        for c in cols:
+            table.add_column(f"x {c}", justify="right")
+        for row, got in zip(rep["rows"], per, strict=True):
+            if got is None:
+                table.add_row(_diverged(row), *[""] * (2 * len(cols)))
+                continue
+            table.add_row(row["label"], *got[0], *got[1])
+            if row.get("paper_rms"):
+                table.add_row("  paper", *got[2], *got[3], style=PAPER)
+    keep_values(table)
+    if min_width(table) > width:
+        return comparison_long(rep, width)
+    return table
+
+
+def comparison_long(rep: dict, width: int = 80) -> Table:
+    """The comparison a row per controller and column: RMS, the paper's, the ratio to the
+    proposed row and the paper's ratio side by side (any number of columns fits)."""
+    cols = rep["columns"]
+    has_paper = any(r.get("paper_rms") for r in rep["rows"])
+    table = Table(
+        title=f"{rep['scenario']}: RMS tracking error ({rep['unit']})",
+        caption=(
+            f"{rep['error']}.  RMS over the trajectory (t >= 0); x = ratio to the "
+            f"{rep['proposed']} row's RMS in the same column"
+            + ("; paper: the paper's values." if has_paper else ".")
+        ),
+        caption_justify="left",
+        min_width=min(76, width),
+    )
+    table.add_column("controller")
+    table.add_column("")
+    table.add_column("RMS", justify="right")
+    if has_paper:
+        table.add_column("paper", justify="right", style=PAPER, header_style=f"bold {PAPER}")
+    table.add_column("x", justify="right")
+    if has_paper:
+        table.add_column("x paper", justify="right", style=PAPER, header_style=f"bold {PAPER}")
+    for row in rep["rows"]:
+        got = _cells(row, len(cols))
+        if got is None:
+            table.add_row(_diverged(row), *[""] * (len(table.columns) - 1), end_section=True)
+            continue
+        rms, ratio, paper, paper_ratio = got
+        for j, c in enumerate(cols):
+            line = [row["label"] if j == 0 else "", c, rms[j]]
+            line += [paper[j], ratio[j], paper_ratio[j]] if has_paper else [ratio[j]]
+            table.add_row(*line, end_section=j == len(cols) - 1)
+    return keep_values(table, labels=2)
+
+
 def print_comparison(rep: dict, console: Console) -> None:
-    console.print(comparison_table(rep))
+    print_table(comparison_table(rep, console.width), console)
     after = "; ".join(
         f"{r['label']} " + ", ".join(_fmt(x) for x in r["rms_after_startup"])
         for r in rep["rows"]
@@ -124,15 +362,16 @@ def print_run(rep: dict, info: dict, console: Console) -> None:
         caption=f"{rep['error']}; RMS over t >= 0 and after start-up "
         f"(t >= {rep['settle_time']:g} s)",
         caption_justify="left",
-        min_width=76,
+        min_width=min(76, console.width),
     )
-    for name, justify in [("", "left"), ("RMS", "right"), (after, "right"), ("max", "right")]:
-        table.add_column(name, justify=justify)
+    table.add_column("")
+    for name in ("RMS", after, "max"):
+        table.add_column(name, justify="right")
     for j, c in enumerate(rep["columns"]):
         table.add_row(
             c, _fmt(row["rms"][j]), _fmt(row["rms_after_startup"][j]), _fmt(row["max"][j])
         )
-    console.print(table)
+    print_table(keep_values(table), console)
     torques = ", ".join(
         f"{name} {_fmt(x)} N m ({n} saturated)"
         for name, x, n in zip(rep["joints"], row["tau_rms"], row["saturation_count"], strict=True)
@@ -169,7 +408,8 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
                 f"{r['controller_us_per_step']:.2f}",
                 *(f"{100 * share.get(k, 0.0):.0f} %" for k in parts),
             )
-    console.print(table)
+    # too wide for the console: the times, then the shares (each with the case)
+    print_table(keep_values(table), console, blocks=[[1, 2, 3, 4], [5, 6, 7, 8, 9]])
     plugins = [r for r in rows if r.get("case") == "plug-in"]
     if plugins:
         table = Table(
@@ -201,7 +441,7 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
                 f"{low:.1f}-{high:.1f}",
                 f"{r['max_q_difference_rad']:.1e}",
             )
-        console.print(table)
+        print_table(keep_values(table), console)
     batches = [r for r in rows if "runs" in r]
     if not batches:
         return
@@ -223,7 +463,7 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
             f"{r['runs_per_second']:.1f}",
             f"{r['realtime_factor']:.0f}",
         )
-    console.print(table)
+    print_table(keep_values(table), console)
 
 
 def print_robots(rows: list[dict], console: Console) -> None:
@@ -250,7 +490,7 @@ def print_robots(rows: list[dict], console: Console) -> None:
             f"{r['mass']:.3f}",
             end_section=True,
         )
-    console.print(table)
+    print_table(table, console, keys=2)
 
 
 def print_sweep(rep: dict, console: Console) -> None:
@@ -262,7 +502,7 @@ def print_sweep(rep: dict, console: Console) -> None:
         caption=f"{rep['error']}.  * best per column; <- best overall "
         "(smallest mean of RMS / column minimum).",
         caption_justify="left",
-        min_width=76,
+        min_width=min(76, console.width),
     )
     table.add_column(rep["param"], justify="right")
     for c in cols:
@@ -279,7 +519,9 @@ def print_sweep(rep: dict, console: Console) -> None:
             cells.append(f"[bold green]{_fmt(x)} *[/bold green]" if star else _fmt(x))
         cells.append("[bold]<- best[/bold]" if rep["best_overall"] == v else "")
         table.add_row(*cells)
-    console.print(table)
+    n = len(table.columns)  # the "<- best" mark stays beside the last column when split
+    blocks = [*([i] for i in range(1, n - 2)), [n - 2, n - 1]]
+    print_table(keep_values(table, labels=0), console, blocks=blocks)
     if "paper_best" in rep:
         console.print(
             f"The paper's best {rep['param']}: {rep['paper_best']:g}; ours: {rep['best_overall']:g}"
@@ -323,7 +565,7 @@ def print_run_list(batch, console: Console) -> None:
             str(r.seed),
             *(show_value(r.params.get(p)) for p in batch.params),
         )
-    console.print(table)
+    print_table(keep_values(table, labels=0), console, keys=2)
     scen = len({r.scenario for r in batch.runs})
     ctrl = len({r.controller for r in batch.runs})
     seeds = len({r.seed for r in batch.runs})
@@ -340,7 +582,7 @@ class batch_progress:
     ``with batch_progress(console, total, done, quiet) as advance: advance(k)``."""
 
     def __init__(self, console: Console, total: int, done: int, quiet: bool):
-        from rich.progress import (
+        from rich.progress import (  # here: only a batch shows progress
             BarColumn,
             MofNCompleteColumn,
             Progress,
@@ -349,7 +591,7 @@ class batch_progress:
             TimeRemainingColumn,
         )
 
-        self.progress = (
+        self.progress: Progress | None = (
             None
             if quiet
             else Progress(
@@ -370,15 +612,16 @@ class batch_progress:
 
         self.start = time.perf_counter()
         self.count = 0
-        if self.progress is None:
+        progress = self.progress
+        if progress is None:
             return lambda k: None
-        self.progress.__enter__()
-        self.task = self.progress.add_task("runs", total=self.total, completed=self.done, rate="")
+        progress.__enter__()
+        task = progress.add_task("runs", total=self.total, completed=self.done, rate="")
 
         def advance(k: int) -> None:
             self.count += k
             rate = self.count / max(time.perf_counter() - self.start, 1e-9)
-            self.progress.update(self.task, advance=k, rate=f"{rate:.1f} runs/s")
+            progress.update(task, advance=k, rate=f"{rate:.1f} runs/s")
 
         return advance
 
@@ -395,14 +638,24 @@ def print_summary(rep: dict, console: Console) -> None:
 
     cols, unit = columns_and_unit(rep)
     unit = unit or "report units"
+    groups = rep["groups"]
+    keys = list(rep["group_by"])
+    if len({g["scenario"] for g in groups}) == 1:
+        keys.remove("scenario")  # one scenario: it is in the title's folder
+    # a key with one value in every group (a [batch.set] value): said once, not a column
+    same = [
+        k
+        for k in keys
+        if k != "controller" and len(groups) > 1 and len({show_value(g[k]) for g in groups}) == 1
+    ]
+    keys = [k for k in keys if k not in same]
+    every = "; in every group " + ", ".join(f"{k} = {show_value(groups[0][k])}" for k in same)
     table = Table(
         title=f"{rep['folder']}: RMS error ({unit}), mean +- sd over the runs of each group",
-        caption=f"{rep['runs']} rows; grouped by {', '.join(rep['group_by'])}",
+        caption=f"{rep['runs']} rows; grouped by {', '.join(rep['group_by'])}"
+        + (every if same else ""),
         caption_justify="left",
     )
-    keys = list(rep["group_by"])
-    if len({g["scenario"] for g in rep["groups"]}) == 1:
-        keys.remove("scenario")  # one scenario: it is in the title's folder
     for k in [*keys, "runs", "failed", *cols]:
         table.add_column(k, justify="left" if k in ("scenario", "controller") else "right")
     for g in rep["groups"]:
@@ -417,7 +670,7 @@ def print_summary(rep: dict, console: Console) -> None:
                 else f"{st['mean']:.4g} ±{st['std']:.1g}"
             )
         table.add_row(*cells)
-    console.print(table)
+    print_table(keep_values(table, labels=0), console, keys=len(keys))
 
 
 def print_tune(rep: dict, console: Console) -> None:
@@ -449,4 +702,4 @@ def print_tune(rep: dict, console: Console) -> None:
             else ("", "")
         )
         table.add_row(j, f"{rep['m_bar'][i]:.4g}", *rms)
-    console.print(table)
+    print_table(keep_values(table), console)

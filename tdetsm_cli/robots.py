@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from .catalog import ERD_ARMS, erd_arms, erd_root, known_robots
 from .errors import RobotError
-from .paths import resolve, shipped_names
+from .paths import resolve, shipped_names, unknown
 
 logging.getLogger("yourdfpy").setLevel(logging.ERROR)  # its warnings are ours to report, once
 
@@ -124,10 +124,7 @@ def resolve_urdf(name_or_path: str | Path) -> Path:
     except RobotError as exc:
         if Path(name).suffix == ".urdf" or Path(name).exists():
             raise
-        raise RobotError(
-            f"unknown robot {name!r}: known robots are {', '.join(known_robots())}, "
-            "or give a path to a .urdf file"
-        ) from exc
+        raise RobotError(unknown("robot", str(name), known_robots(), ".urdf")) from exc
 
 
 @contextlib.contextmanager

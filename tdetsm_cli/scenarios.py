@@ -8,30 +8,44 @@ the only non-SI inputs are named as such (``positions_deg``), converted here.
 A file may start from another with ``extends = "NAME"``: tables merge key by key, the
 child's values win; a table whose ``kind`` the child changes (a trajectory) is replaced
 whole.  Command-line and Python overrides are dotted keys (``{"control.gamma": 0.6}``)
-applied before validation, so they are checked the same way.
+applied before validation, so they are checked the same way; their short names (``gamma``,
+``--m-bar``) are the registry's, params.py.
+
+``_build`` reads the tables in order, one reader each: ``_read_robot``, ``_read_control``,
+``_read_plant``, ``_read_friction``, ``_read_disturbance``, ``_read_sensor``,
+``_read_actuator``, ``_read_trajectory``, ``_read_startup``, ``_read_run``, ``_read_report``,
+``_read_paper``; a reader takes its table (``_Table``) and what it needs of earlier ones.
+The RK4 plant step is the plant's answer (eventplant.choose_step) and the ``moves``
+trajectory is planned in trajectories.py; this module reads and checks the keys.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from .catalog import list_scenarios, merge, read_merged, read_toml, resolve_scenario, scenario_names  # noqa: F401 (the API offers them here too)
 from .controllers import CONTROLLERS, Gains
 from .disturbance import Constant, Disturbance, Sine, Spring
 from .errors import RobotError, ScenarioError, UserInputError
-from .eventplant import AUTO_RATE, MAX_SUBSTEPS, RK4_LIMIT, viscous_rate
+from .eventplant import StepError, choose_step
 from .friction import JointFriction
 from .paths import data_dir
 from .robots import Robot, load_robot, with_armature, with_payload
 from .sensors import Encoder, encoder_resolution
-from .trajectories import DecayingSine, LuChaotic, PlanarCircle, QuinticSegments
+from .trajectories import (
+    DecayingSine,
+    LuChaotic,
+    PlanarCircle,
+    QuinticSegments,
+    Trajectory,
+    plan_moves,
+)
 
 UNITS = {"rad": 1.0, "mrad": 1e3, "urad": 1e6, "deg": 180.0 / math.pi, "mdeg": 180e3 / math.pi}
 LENGTH_UNITS = {"m": 1.0, "mm": 1e3, "um": 1e6}
@@ -58,7 +72,7 @@ class Output:
     """
 
     space: str
-    columns: tuple
+    columns: tuple[str, ...]
     frame: str | None = None
     model: Any = None
 
@@ -78,7 +92,7 @@ class Scenario:
     gains: Gains
     controllers: tuple[str, ...]  # the rows of `compare`
     proposed: str  # the row the others are compared with
-    trajectory: Any
+    trajectory: Trajectory
     duration: float  # s, trajectory time simulated after the start-up hold
     plant_step: float  # s
     hold: float  # s, start-up hold phase before t = 0 (0: cold start at t = 0)
@@ -86,9 +100,9 @@ class Scenario:
     unit: str  # report unit key of UNITS
     settle_time: float  # s, "after start-up" RMS counts t >= settle_time
     divergence_error: float  # rad
+    output: Output  # the space errors are reported in
     paper: dict = field(default_factory=dict)
     raw: dict = field(default_factory=dict)  # the merged, overridden TOML tables
-    output: Output = None  # the space errors are reported in
     payload: float = 0.0  # kg at robot.payload_frame, in the plant only
     integrator: str = (
         "rk4-events"  # "rk4-events" (eventplant.py) or "moreau" (first order, plant.py)
@@ -277,13 +291,92 @@ def _label(path: Path) -> Path:
 
 
 def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
+    """The tables read in order, each by its reader (a later table may need an earlier one's
+    values: the control period, the arm, the trajectory's end)."""
     file = _label(path)
     top = _Table(file, "", raw, origin)
     name = top.string("name", path.stem)
     description = top.string("description", "")
 
-    # robot
-    rt = _Table(file, "robot", top.get("robot"), origin)
+    def table(where: str, n: int = 0, default: Any = _MISSING) -> _Table:
+        return _Table(file, where, top.get(where, default), origin, n)
+
+    arm = _read_robot(table("robot"), path)
+    robot, n = arm.robot, arm.robot.n
+    control = _read_control(table("control", n), path, name, arm)
+    period = control.gains.period
+    pt = table("plant", default={})
+    integrator, step = _read_plant(pt, period)
+    friction = _read_friction(table("friction", n, {}), robot)
+    disturbance = _read_disturbance(top, n)
+    encoder = _read_sensor(table("sensor", n, {}))
+    torque_limit = _read_actuator(table("actuator", n, {}), robot)
+    reference, traj_end = _read_trajectory(table("trajectory", n), arm, period)
+    hold = _read_startup(table("startup", default={}), period)
+    duration, seed = _read_run(table("run", default={}), period, traj_end)
+    trajectory = reference(duration)
+    _check_joint_limits(
+        file,
+        robot,
+        trajectory,
+        hold,
+        duration,
+        period,
+        {k: v for k, v in origin.items() if k.startswith(("trajectory.", "run.", "startup."))},
+    )
+    rep = _read_report(table("report", default={}), arm)
+    paper = top.get("paper", {})
+    _read_paper(_Table(file, "paper", paper, origin), len(rep.output.columns))
+    top.done()
+    if integrator == "rk4-events":
+        plant_step = _rk4_step(pt, step, period, robot, friction, trajectory, duration)
+    else:
+        plant_step = float(step)  # a number of seconds: "auto" is refused for moreau
+
+    return Scenario(
+        name=name,
+        description=description,
+        path=path,
+        robot=robot,
+        friction=friction,
+        disturbance=disturbance,
+        encoder=encoder,
+        torque_limit=torque_limit,
+        gains=control.gains,
+        controllers=control.controllers,
+        proposed=control.proposed,
+        trajectory=trajectory,
+        duration=duration,
+        plant_step=plant_step,
+        hold=hold,
+        seed=seed,
+        unit=rep.unit,
+        settle_time=rep.settle_time,
+        divergence_error=rep.divergence_error,
+        paper=paper,
+        raw=raw,
+        output=rep.output,
+        payload=arm.payload,
+        integrator=integrator,
+        options=control.options,
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# The readers, one per table, in the order _build calls them
+
+
+@dataclass(frozen=True)
+class _Arm:
+    """What [robot] gives: the plant's arm and the geometry the rest is planned with."""
+
+    robot: Robot  # the plant's arm, carrying the payload
+    model: Robot  # without the payload: the report's forward kinematics, the moves' planning
+    payload: float  # kg at robot.payload_frame
+    urdf: str  # robot.urdf as written (a name or a path)
+
+
+def _read_robot(rt: _Table, path: Path) -> _Arm:
     urdf = rt.string("urdf")
     gravity = rt.number("gravity", 9.81, lo=0.0)
     urdf_ref: str | Path = urdf
@@ -296,10 +389,9 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         robot = load_robot(urdf_ref, gravity=gravity, lock=lock)
     except RobotError as exc:
         raise ScenarioError(
-            f"{file}: robot.{'lock' if 'lock:' in str(exc) else 'urdf'}: {exc}"
+            f"{rt.file}: robot.{'lock' if 'lock:' in str(exc) else 'urdf'}: {exc}"
         ) from None
-    n = robot.n
-    rt.n = n
+    rt.n = robot.n
     armature = rt.vector("armature", 0.0, lo=0.0)
     if np.any(armature > 0):
         robot = with_armature(robot, armature)
@@ -318,11 +410,22 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
             robot = with_payload(robot, payload, payload_frame)
         except RobotError as exc:
             raise rt.fail("payload_frame", str(exc)) from None
+    return _Arm(robot=robot, model=model_robot, payload=payload, urdf=urdf)
 
-    # control (first: the period is needed to check the plant step)
-    ct = _Table(file, "control", top.get("control"), origin, n)
+
+@dataclass(frozen=True)
+class _Control:
+    gains: Gains
+    controllers: tuple[str, ...]  # the rows of `compare`
+    proposed: str
+    options: dict  # a plug-in controller's options
+
+
+def _read_control(ct: _Table, path: Path, name: str, arm: _Arm) -> _Control:
+    """[control], read right after the arm: its period checks the plant step and the times."""
+    robot = arm.robot
     period = ct.number("period", lo=0.0, lo_open=True)
-    _use_tuned(ct, path, name, robot, urdf)
+    _use_tuned(ct, path, name, robot, arm.urdf)
     gains = Gains(
         m_bar=_effort_vector(ct, "m_bar", _MISSING, robot, lo=0.0, lo_open=True),
         k_p=ct.vector("k_p", lo=0.0),
@@ -357,12 +460,15 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
             "options", f"must be a table of a plug-in controller's options, got {_show(options)}"
         )
     ct.done()
+    return _Control(gains, tuple(controllers), proposed, options)
 
-    # plant
-    pt = _Table(file, "plant", top.get("plant", {}), origin)
+
+def _read_plant(pt: _Table, period: float) -> tuple[str, float | str]:
+    """The integrator and its step: s, or "auto" (rk4-events: decided by ``_rk4_step`` once
+    friction and trajectory are known)."""
     integrator = pt.string("integrator", "rk4-events", choices=["rk4-events", "moreau"])
     # rk4-events: "auto" (the default) is the longest step dividing the period that resolves
-    # the fastest viscous mode; it is decided once friction and trajectory are known (below)
+    # the fastest viscous mode (eventplant.choose_step)
     step = pt.get("step", "auto" if integrator == "rk4-events" else period / 10.0)
     if step == "auto" and integrator != "rk4-events":
         raise pt.fail("step", '"auto" is for integrator = "rk4-events"; give the moreau step in s')
@@ -372,9 +478,11 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         if step > period or abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise pt.fail("step", f"must divide control.period = {period:g} s, got {step:g} s")
     pt.done()
+    return integrator, step
 
-    # friction: by default the URDF's <dynamics friction damping> (zero where it has none)
-    ft = _Table(file, "friction", top.get("friction", {}), origin, n)
+
+def _read_friction(ft: _Table, robot: Robot) -> JointFriction:
+    """By default the URDF's <dynamics friction damping> (zero where it has none)."""
     coulomb = _effort_vector(ft, "coulomb", robot.friction, robot, robot.friction, lo=0.0)
     static = _effort_vector(ft, "static", coulomb, robot, robot.friction, lo=0.0)
     if np.any(static < coulomb):
@@ -388,14 +496,17 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         stribeck_velocity=ft.vector("stribeck_velocity", 0.01, lo=0.0, lo_open=True),
     )
     ft.done()
+    return friction
 
-    # disturbance
-    terms = []
+
+def _read_disturbance(top: _Table, n: int) -> Disturbance:
+    """[[disturbance]]: an array of tables (of the top table), one term each."""
+    terms: list[Spring | Sine | Constant] = []
     dlist = top.get("disturbance", [])
     if not isinstance(dlist, list):
         raise top.fail("disturbance", "must be an array of tables ([[disturbance]])")
     for i, entry in enumerate(dlist):
-        dt = _Table(file, f"disturbance[{i}]", entry, origin, n)
+        dt = _Table(top.file, f"disturbance[{i}]", entry, top.origin, n)
         kind = dt.string("kind", choices=["spring", "sine", "constant"])
         if kind == "spring":
             terms.append(Spring(dt.vector("stiffness", lo=0.0), dt.vector("rest", 0.0)))
@@ -408,9 +519,10 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         else:
             terms.append(Constant(dt.vector("value")))
         dt.done()
+    return Disturbance(tuple(terms))
 
-    # sensor
-    st = _Table(file, "sensor", top.get("sensor", {}), origin, n)
+
+def _read_sensor(st: _Table) -> Encoder:
     noise = st.string("noise", "none", choices=["none", "uniform", "gaussian"])
     amp = st.vector("noise_amplitude", 0.0, lo=0.0)
     counts = st.vector("counts_per_rev", 0.0, lo=0.0)
@@ -421,26 +533,34 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         [encoder_resolution(c, g) if c > 0 else 0.0 for c, g in zip(counts, gear, strict=True)],
         0.0,
     )
-    encoder = Encoder(resolution=resolution, noise=noise, noise_amplitude=amp)
+    return Encoder(resolution=resolution, noise=noise, noise_amplitude=amp)
 
-    # actuator
-    at = _Table(file, "actuator", top.get("actuator", {}), origin, n)
+
+def _read_actuator(at: _Table, robot: Robot) -> np.ndarray:
+    """The torque limit, N m per joint: the URDF's effort limits, none (inf), or numbers."""
     lim = at.get("torque_limit", "urdf")
     if lim == "urdf":
         torque_limit = robot.effort_limit.copy()
     elif lim == "none":
-        torque_limit = np.full(n, np.inf)
+        torque_limit = np.full(at.n, np.inf)
     else:
         if isinstance(lim, str):
             raise at.fail(
-                "torque_limit", f'must be "urdf", "none" or {n} positive numbers, got {lim!r}'
+                "torque_limit", f'must be "urdf", "none" or {at.n} positive numbers, got {lim!r}'
             )
         torque_limit = at.vector("torque_limit", lo=0.0, lo_open=True)
     at.done()
+    return torque_limit
 
-    # trajectory
-    tt = _Table(file, "trajectory", top.get("trajectory"), origin, n)
+
+def _read_trajectory(
+    tt: _Table, arm: _Arm, period: float
+) -> tuple[Callable[[float], Trajectory], float]:
+    """The reference, to be made once the run's duration is known (the Lu system is
+    integrated up to it), and the trajectory's own end, s (inf: it has none)."""
+    robot, n = arm.robot, arm.robot.n
     kind = tt.string("kind", choices=["decaying_sine", "quintic", "circle", "lu", "moves"])
+    trajectory: Trajectory
     traj_end = math.inf
     if kind == "decaying_sine":
         trajectory = DecayingSine(
@@ -449,14 +569,14 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     elif kind == "quintic":
         trajectory, traj_end = _quintic(tt, n)
     elif kind == "moves":
-        trajectory, traj_end = _moves(tt, model_robot, period)
+        trajectory, traj_end = _moves(tt, arm.model, period)
     elif kind == "circle":
         if n != 2:
             raise tt.fail(
                 "kind", f"a circle needs a 2-joint planar arm, {robot.name} has {n} joints"
             )
         tt.n = 2
-        trajectory = PlanarCircle(
+        circle = PlanarCircle(
             centre=tt.vector("centre"),
             radius=tt.number("radius", lo=0.0, lo_open=True),
             period=tt.number("period", lo=0.0, lo_open=True),
@@ -464,55 +584,78 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
             elbow=float(tt.string("elbow", "up", choices=["up", "down"]) == "up") * 2.0 - 1.0,
             phi0=tt.number("start_angle", 0.0),
         )
-        traj_end = trajectory.period
+        trajectory, traj_end = circle, circle.period
     else:
-        lu_args = dict(
-            a=tt.number("a"),
-            b=tt.number("b"),
-            c=tt.number("c"),
-            x0=_fixed_vector(tt, "x0", 3),
-            gain=tt.vector("gain"),
-            q0=tt.vector("q0"),
-            time_scale=tt.number("time_scale", lo=0.0, lo_open=True),
-            blend=tt.number("blend", 0.0, lo=0.0),
-        )
-        states = tt.get("states")
-        if not (
-            isinstance(states, list) and len(states) == n and all(x in (1, 2, 3) for x in states)
-        ):
-            raise tt.fail(
-                "states",
-                f"must list, per joint, which Lu state drives it (1, 2 or 3), got {_show(states)}",
-            )
-        lu_args["states"] = tuple(x - 1 for x in states)
+        lu = _lu(tt, n)
+        tt.done()
+        return lu, traj_end
     tt.done()
+    return (lambda duration: trajectory), traj_end
 
-    # start-up, run, report
-    sut = _Table(file, "startup", top.get("startup", {}), origin)
+
+def _lu(tt: _Table, n: int) -> Callable[[float], LuChaotic]:
+    """kind = "lu": the Lu system's constants; it is integrated over the run's duration."""
+    a = tt.number("a")
+    b = tt.number("b")
+    c = tt.number("c")
+    x0 = _fixed_vector(tt, "x0", 3)
+    gain = tt.vector("gain")
+    q0 = tt.vector("q0")
+    time_scale = tt.number("time_scale", lo=0.0, lo_open=True)
+    blend = tt.number("blend", 0.0, lo=0.0)
+    states = tt.get("states")
+    if not (isinstance(states, list) and len(states) == n and all(x in (1, 2, 3) for x in states)):
+        raise tt.fail(
+            "states",
+            f"must list, per joint, which Lu state drives it (1, 2 or 3), got {_show(states)}",
+        )
+
+    def build(duration: float) -> LuChaotic:
+        return LuChaotic(
+            a=a,
+            b=b,
+            c=c,
+            x0=x0,
+            gain=gain,
+            q0=q0,
+            time_scale=time_scale,
+            blend=blend,
+            states=tuple(x - 1 for x in states),
+            t_end=duration,
+        )
+
+    return build
+
+
+def _read_startup(sut: _Table, period: float) -> float:
+    """The start-up hold before t = 0, s."""
     hold = sut.number("hold", 0.0, lo=0.0)
     sut.done()
     _check_multiple(sut, "hold", hold, period)
+    return hold
 
-    run = _Table(file, "run", top.get("run", {}), origin)
+
+def _read_run(run: _Table, period: float, traj_end: float) -> tuple[float, int]:
+    """The duration (by default the trajectory's end, where it has one), s, and the seed."""
     duration = run.number(
         "duration", traj_end if math.isfinite(traj_end) else _MISSING, lo=0.0, lo_open=True
     )
     seed = run.integer("seed", 1, lo=0)
     run.done()
     _check_multiple(run, "duration", duration, period)
-    if kind == "lu":
-        trajectory = LuChaotic(**lu_args, t_end=duration)
-    _check_joint_limits(
-        file,
-        robot,
-        trajectory,
-        hold,
-        duration,
-        period,
-        {k: v for k, v in origin.items() if k.startswith(("trajectory.", "run.", "startup."))},
-    )
+    return duration, seed
 
-    rep = _Table(file, "report", top.get("report", {}), origin)
+
+@dataclass(frozen=True)
+class _Report:
+    output: Output
+    unit: str
+    settle_time: float
+    divergence_error: float
+
+
+def _read_report(rep: _Table, arm: _Arm) -> _Report:
+    robot, model_robot = arm.robot, arm.model
     space = rep.string("space", "joint", choices=["joint", "cartesian"])
     if space == "cartesian":
         frame = rep.string("frame", "tool")
@@ -532,75 +675,26 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     settle_time = rep.number("settle_time", 1.0, lo=0.0)
     divergence_error = rep.number("divergence_error", 1.0, lo=0.0, lo_open=True)
     rep.done()
-
-    paper = top.get("paper", {})
-    _check_paper(_Table(file, "paper", paper, origin), len(output.columns))
-    top.done()
-    if integrator == "rk4-events":
-        step = _rk4_step(pt, step, period, robot, friction, trajectory, duration)
-
-    return Scenario(
-        name=name,
-        description=description,
-        path=path,
-        robot=robot,
-        friction=friction,
-        disturbance=Disturbance(tuple(terms)),
-        encoder=encoder,
-        torque_limit=torque_limit,
-        gains=gains,
-        controllers=tuple(controllers),
-        proposed=proposed,
-        trajectory=trajectory,
-        duration=duration,
-        plant_step=step,
-        hold=hold,
-        seed=seed,
-        unit=unit,
-        settle_time=settle_time,
-        divergence_error=divergence_error,
-        paper=paper,
-        raw=raw,
-        output=output,
-        payload=payload,
-        integrator=integrator,
-        options=options,
-    )
+    return _Report(output, unit, settle_time, divergence_error)
 
 
 def _rk4_step(
     pt: _Table,
-    step,
+    step: float | str,
     period: float,
     robot: Robot,
     friction: JointFriction,
-    trajectory,
+    trajectory: Trajectory,
     duration: float,
 ) -> float:
-    """The RK4 plant step: "auto" gives period / k for the least k with h r <= AUTO_RATE, r the
-    fastest viscous decay along the reference (eventplant.viscous_rate); a step given in s
-    past RK4's stability limit h r <= RK4_LIMIT is refused (the run would blow up)."""
+    """The RK4 plant step for the fastest viscous decay along the reference (41 poses over the
+    run and the start): eventplant.choose_step, its refusal named as plant.step."""
     t = np.linspace(0.0, duration, 41)
     poses = np.vstack([trajectory.start[None, :], trajectory.sample(t)[0]])
-    rate, joint = viscous_rate(robot, friction.viscous, poses)
-    if step == "auto":
-        k = max(1, math.ceil(period * rate / AUTO_RATE - 1e-9))
-        if k > MAX_SUBSTEPS:
-            raise pt.fail(
-                "step",
-                f'"auto": the viscous friction of joint {robot.joint_names[joint]} '
-                f"decays at {rate:.4g} 1/s, which needs more than {MAX_SUBSTEPS} RK4 steps "
-                'per control period; use integrator = "moreau" (implicit friction)',
-            )
-        return period / k
-    if step * rate > RK4_LIMIT:
-        raise pt.fail(
-            "step",
-            f"{step:g} s is past RK4's stability limit for the viscous friction of "
-            f"joint {robot.joint_names[joint]} (it decays at {rate:.4g} 1/s: the step must be "
-            f'below {RK4_LIMIT / rate:.3g} s); leave it out ("auto") or make it shorter',
-        )
-    return step
+    try:
+        return choose_step(step, period, robot, friction.viscous, poses)
+    except StepError as exc:
+        raise pt.fail("step", str(exc)) from None
 
 
 TUNED_KEYS = ("m_bar", "beta", "gamma")
@@ -738,16 +832,8 @@ def _quintic(tt: _Table, n: int) -> tuple[QuinticSegments, float]:
 
 
 def _moves(tt: _Table, robot: Robot, period: float) -> tuple[QuinticSegments, float]:
-    """Rest-to-rest quintic moves of every joint between seeded random points inside its
-    limits, each move as slow as its most limited joint needs:
-
-        T = max_i max( 1.875 |dq_i| / (speed v_i),  sqrt(5.774 |dq_i| M_ii / (accel tau_i)) )
-
-    1.875 and 10/sqrt(3) = 5.774 are the peak speed and acceleration of the quintic per unit
-    move and time; v_i, tau_i are the URDF's velocity and effort limits and M_ii the larger
-    diagonal inertia of the move's two ends (the trajectory is planned with the model; the
-    controller never sees it).  Points keep ``margin`` of each joint's range clear of its
-    limits (a range is taken no wider than [-pi, pi]); the first point is the middle."""
+    """kind = "moves": seeded random rest-to-rest moves inside the joint limits, planned with
+    the model (trajectories.plan_moves)."""
     moves = tt.integer("moves", 3, lo=1)
     rest = tt.number("rest", 0.5, lo=0.0)
     margin = tt.number("margin", 0.2, lo=0.0, hi=0.49)
@@ -755,43 +841,22 @@ def _moves(tt: _Table, robot: Robot, period: float) -> tuple[QuinticSegments, fl
     accel = tt.number("accel", 0.3, lo=0.0, lo_open=True, hi=1.0)
     seed = tt.integer("seed", 1, lo=0)
     shortest = tt.number("shortest", 0.5, lo=0.0, lo_open=True)
-    lo = np.maximum(robot.lower, -math.pi)
-    hi = np.minimum(robot.upper, math.pi)
-    width = hi - lo
-    lo, hi = lo + margin * width, hi - margin * width
-    rng = np.random.default_rng(seed)
-    points = [0.5 * (lo + hi)] + [rng.uniform(lo, hi) for _ in range(moves)]
-    v_lim = np.where(robot.velocity_limit > 0, robot.velocity_limit, np.inf)
-    tau_lim = np.where(robot.effort_limit > 0, robot.effort_limit, np.inf)
-    data = robot.model.createData()
-
-    def inertia(q):
-        return np.diag(pin.crba(robot.model, data, q)).copy()
-
-    def up(x):  # a whole number of control periods
-        return math.ceil(x / period - 1e-9) * period
-
-    times, knots = [0.0], [points[0]]
-    if rest > 0:
-        times.append(up(rest))
-        knots.append(points[0])
-    for a, b in itertools.pairwise(points):
-        dq = np.abs(b - a)
-        m = np.maximum(inertia(a), inertia(b))
-        T = max(
-            shortest,
-            float(np.max(1.875 * dq / (speed * v_lim))),
-            float(np.max(np.sqrt(10.0 / math.sqrt(3.0) * dq * m / (accel * tau_lim)))),
-        )
-        times.append(times[-1] + up(T))
-        knots.append(b)
-        if rest > 0:
-            times.append(times[-1] + up(rest))
-            knots.append(b)
-    return QuinticSegments(times=np.array(times), positions=np.array(knots)), float(times[-1])
+    trajectory = plan_moves(
+        robot,
+        period,
+        moves=moves,
+        rest=rest,
+        margin=margin,
+        speed=speed,
+        accel=accel,
+        seed=seed,
+        shortest=shortest,
+    )
+    return trajectory, float(trajectory.times[-1])
 
 
-def _check_paper(pt: _Table, ncol: int) -> None:
+def _read_paper(pt: _Table, ncol: int) -> None:
+    """[paper]: the published values a comparison is set beside (checked, kept as written)."""
     pt.string("source", "")
     pt.string("unit", "")
     pt.string("notes", "")

@@ -259,7 +259,7 @@ class Prepared:
                 raise_plugin(
                     self.spec,
                     f"step returned a torque that is not finite at "
-                    f"t = {tk:.4f} s on joint {loop.fail_joint + 1}",
+                    f"t = {tk:.4f} s on joint {loop.fail_joint + 1}{hold_note(tk)}",
                 )
             return diverged(sc, kind, tk, loop.fail_joint, loop.fail_value)
         log = loop.log()
@@ -283,23 +283,31 @@ def diverged(sc: Scenario, kind: str, tk: float, j: int, value: float) -> Simula
     names = sc.robot.joint_names
     where = f"diverged at t = {tk:.4f} s on joint {j + 1} ({names[j]})" if j >= 0 else ""
     if kind == "state":
-        return SimulationDiverged(f"{where}: the state is not finite", t=tk, joint=j)
-    if kind == "error":
-        return SimulationDiverged(
+        what = f"{where}: the state is not finite"
+    elif kind == "error":
+        what = (
             f"{where}: tracking error {value:.3g} rad exceeds report.divergence_error = "
-            f"{sc.divergence_error:g} rad",
-            t=tk,
-            joint=j,
+            f"{sc.divergence_error:g} rad"
         )
-    if kind == "torque":
-        return SimulationDiverged(f"{where}: the controller's torque is not finite", t=tk, joint=j)
-    if kind == "friction":
-        return SimulationDiverged(
-            f"stopped at t = {tk:.4f} s: the friction impulse found no consistent stick/slip modes",
-            t=tk,
-            joint=None,
+    elif kind == "torque":
+        what = f"{where}: the controller's torque is not finite"
+    elif kind == "friction":
+        what = (
+            f"stopped at t = {tk:.4f} s: the friction impulse found no consistent stick/slip modes"
         )
-    raise ValueError(f"unknown divergence kind {kind!r}")
+    else:
+        raise ValueError(f"unknown divergence kind {kind!r}")
+    return SimulationDiverged(what + hold_note(tk), t=tk, joint=j if kind != "friction" else None)
+
+
+def hold_note(tk: float) -> str:
+    """What a message adds when its time is negative: the start-up hold."""
+    if tk >= 0.0:
+        return ""
+    return (
+        " (t < 0 is the start-up hold, startup.hold: the controller holds the start pose"
+        " before the trajectory starts at t = 0)"
+    )
 
 
 def raise_plugin(spec: str, what: str):
@@ -335,7 +343,8 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
         )
         raise_plugin(
             spec or "built-in",
-            f"step returned {what} at t = {t[k]:.4f} s; expected ({n},), one torque per joint",
+            f"step returned {what} at t = {t[k]:.4f} s; expected ({n},), one torque per joint"
+            + hold_note(t[k]),
         )
     for name, values in got["terms"].items():
         terms[name][:k] = values
@@ -413,7 +422,9 @@ def _failed(spec: str | None, stage: str, tk: float, exc: Exception):
     """A plug-in's exception as a PluginError naming it; the built-in controller's propagates."""
     if spec is None:
         raise exc
-    raise_plugin(spec, f"{stage} raised at t = {tk:.4f} s: {type(exc).__name__}: {exc}")
+    raise_plugin(
+        spec, f"{stage} raised at t = {tk:.4f} s: {type(exc).__name__}: {exc}{hold_note(tk)}"
+    )
 
 
 class PyLoop:

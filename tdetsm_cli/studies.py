@@ -12,18 +12,14 @@ from typing import Any
 
 import numpy as np
 
-from . import metrics
+from . import metrics, params
 from .engines import simulate_batch
 from .errors import SimulationDiverged, UserInputError
 from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
 from .simulation import simulate
 
-SWEEP_PARAMS = {
-    # option name: (scenario key, how a value becomes the override, unit)
-    "gamma": ("control.gamma", "value", ""),
-    "beta": ("control.beta", "value", "(rad/s^2)/(rad/s)^gamma"),
-    "m-bar": ("control.m_bar", "scale", "x scenario M_bar"),
-}
+# option name: (scenario key, how a value becomes the override, unit), from the registry
+SWEEP_PARAMS = params.sweep_params()
 
 
 def parse_values(text: str, option: str) -> list[float]:

@@ -7,10 +7,24 @@ initial point at rest; after its last knot a quintic trajectory holds its last p
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .robots import Robot
+
+
+class Trajectory(Protocol):
+    """What a run needs of a reference: samples, and the point it holds before t = 0."""
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+    @property
+    def start(self) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -232,3 +246,65 @@ class LuChaotic:
     @property
     def start(self) -> np.ndarray:
         return np.array(self.q0, dtype=float)
+
+
+def plan_moves(
+    robot: Robot,
+    period: float,
+    *,
+    moves: int,
+    rest: float,
+    margin: float,
+    speed: float,
+    accel: float,
+    seed: int,
+    shortest: float,
+) -> QuinticSegments:
+    """Rest-to-rest quintic moves of every joint between seeded random points inside its
+    limits (``kind = "moves"``), each move as slow as its most limited joint needs:
+
+        T = max_i max( 1.875 |dq_i| / (speed v_i),  sqrt(5.774 |dq_i| M_ii / (accel tau_i)) )
+
+    1.875 and 10/sqrt(3) = 5.774 are the peak speed and acceleration of the quintic per unit
+    move and time; v_i, tau_i are the URDF's velocity and effort limits and M_ii the larger
+    diagonal inertia of the move's two ends (the trajectory is planned with the model; the
+    controller never sees it).  Points keep ``margin`` of each joint's range clear of its
+    limits (a range is taken no wider than [-pi, pi]); the first point is the middle.  Every
+    move and rest (``rest`` s at each point, none if 0) lasts a whole number of control
+    periods, a move at least ``shortest`` s."""
+    from .robots import mass_matrix
+
+    lo = np.maximum(robot.lower, -math.pi)
+    hi = np.minimum(robot.upper, math.pi)
+    width = hi - lo
+    lo, hi = lo + margin * width, hi - margin * width
+    rng = np.random.default_rng(seed)
+    points = [0.5 * (lo + hi)] + [rng.uniform(lo, hi) for _ in range(moves)]
+    v_lim = np.where(robot.velocity_limit > 0, robot.velocity_limit, np.inf)
+    tau_lim = np.where(robot.effort_limit > 0, robot.effort_limit, np.inf)
+    data = robot.model.createData()
+
+    def inertia(q):
+        return np.diag(mass_matrix(robot.model, data, q)).copy()
+
+    def up(x):  # a whole number of control periods
+        return math.ceil(x / period - 1e-9) * period
+
+    times, knots = [0.0], [points[0]]
+    if rest > 0:
+        times.append(up(rest))
+        knots.append(points[0])
+    for a, b in itertools.pairwise(points):
+        dq = np.abs(b - a)
+        m = np.maximum(inertia(a), inertia(b))
+        T = max(
+            shortest,
+            float(np.max(1.875 * dq / (speed * v_lim))),
+            float(np.max(np.sqrt(10.0 / math.sqrt(3.0) * dq * m / (accel * tau_lim)))),
+        )
+        times.append(times[-1] + up(T))
+        knots.append(b)
+        if rest > 0:
+            times.append(times[-1] + up(rest))
+            knots.append(b)
+    return QuinticSegments(times=np.array(times), positions=np.array(knots))

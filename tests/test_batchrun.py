@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from test_cli import ENV, tdetsm
+from textedit import replaced
 
 from tdetsm_cli.batchfile import load_batch
 from tdetsm_cli.errors import UserInputError
@@ -284,7 +285,7 @@ def test_another_batch_in_the_same_folder_is_refused_and_fresh_keeps_a_backup(tm
         == 0
     )
     before = (folder / "results.csv").read_text()
-    other = write(tmp_path, SMALL.replace("[0.3, 0.6]", "[0.3, 0.7]"), "other.toml")
+    other = write(tmp_path, replaced(SMALL, ("[0.3, 0.6]", "[0.3, 0.7]")), "other.toml")
     out = tdetsm("batch", str(other), "--out", str(folder), cwd=tmp_path)
     assert out.returncode == 2 and "holds the results of another batch" in out.stderr
     assert (folder / "results.csv").read_text() == before  # untouched
@@ -315,7 +316,7 @@ def test_saved_run_is_plain_numpy_and_reruns_bit_for_bit(tmp_path):
 
 
 def test_save_series_writes_a_folder_per_run(tmp_path):
-    path = write(tmp_path, SMALL.replace("seeds = [1, 2]", "seeds = [1]\nsave_series = true"))
+    path = write(tmp_path, replaced(SMALL, ("seeds = [1, 2]", "seeds = [1]\nsave_series = true")))
     folder = tmp_path / "res"
     assert tdetsm("batch", str(path), "--out", str(folder), cwd=tmp_path).returncode == 0
     rows = rows_of(folder)

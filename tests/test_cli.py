@@ -1,30 +1,75 @@
-"""The command line, run as a user runs it: a subprocess, from a folder outside the repo."""
+"""The command line as a user runs it, from a folder outside the repo: in this process through
+click's CliRunner (``tdetsm``), and as the installed console script in a subprocess where a
+fresh interpreter matters (``tdetsm_process``: the smoke test, start-up imports, completion)."""
 
+import contextlib
 import json
 import os
 import subprocess
 import sys
+import traceback
 from importlib.metadata import version
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
+from click.testing import CliRunner
+from textedit import replaced
 
 import tdetsm_cli
+from tdetsm_cli.cli import cli, main
 from tdetsm_cli.scenarios import scenario_names
 
 ENV = {**os.environ, "NO_COLOR": "1", "COLUMNS": "120"}
+RUNNER_ENV = {"NO_COLOR": "1", "COLUMNS": "120"}
 
 
-def tdetsm(*args, cwd):
+def tdetsm(*args, cwd, env=None):
+    """``tdetsm ARGS`` run by the console script's entry point (``cli.main``, which turns
+    errors into one line and an exit status) in this process, from ``cwd``: returncode,
+    stdout and stderr as a subprocess would give them.  An exception that escapes ``main``
+    is what a user would see as a traceback: it is put on stderr, with returncode 1."""
+    runner = CliRunner()
+    code = 0
+    with contextlib.chdir(cwd), runner.isolation(env={**RUNNER_ENV, **(env or {})}) as streams:
+        out, err, _ = streams
+        try:
+            main(list(args))
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        except Exception:
+            sys.stderr.write(traceback.format_exc())
+            code = 1
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        stdout, stderr = out.getvalue().decode(), err.getvalue().decode()
+    return SimpleNamespace(returncode=code, stdout=stdout, stderr=stderr)
+
+
+def tdetsm_process(*args, cwd, env=None):
+    """``tdetsm ARGS`` as the installed console script, in a subprocess."""
     exe = Path(sys.executable).with_name("tdetsm")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "tdetsm_cli"]
     return subprocess.run(
-        cmd + list(args), capture_output=True, text=True, cwd=cwd, env=ENV, timeout=300
+        [*cmd, *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env={**ENV, **(env or {})},
+        timeout=300,
     )
 
 
 def test_console_script_is_installed():
     assert Path(sys.executable).with_name("tdetsm").exists()
+
+
+def test_the_console_script_runs_a_comparison_in_its_own_process(tmp_path):
+    """The smoke test: the installed script, a fresh interpreter, a real comparison."""
+    out = tdetsm_process("compare", "sim-two", "--duration", "0.5", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert [r["controller"] for r in json.loads(out.stdout)["rows"]] == ["hsia", "jin", "tsm"]
 
 
 def test_list_names_every_scenario(tmp_path):
@@ -120,13 +165,23 @@ def test_divergence_exits_1_and_says_when_and_where(tmp_path):
     assert "Traceback" not in out.stderr
 
 
-@pytest.mark.parametrize(
-    "command", ["list", "robots", "run", "compare", "sweep", "calibrate", "reproduce", "bench"]
-)
+@pytest.mark.parametrize("command", sorted(cli.commands))
 def test_every_command_has_help_with_an_example(tmp_path, command):
     out = tdetsm(command, "--help", cwd=tmp_path)
     assert out.returncode == 0
     assert "Example:" in out.stdout
+
+
+def test_the_command_list_gives_each_summary_whole_at_80_columns(tmp_path):
+    """`tdetsm --help` lists every command with its one-line summary, not cut at a period
+    ("Figs.", "Sec.") nor at the width."""
+    out = tdetsm("--help", cwd=tmp_path, env={"COLUMNS": "80"})
+    listed = out.stdout.split("Commands:")[1]
+    for name, command in cli.commands.items():
+        summary = command.short_help
+        assert summary and summary.endswith(".") and "..." not in summary, name
+        assert f"{name} " in listed and summary in " ".join(listed.split()), (name, listed)
+    assert "..." not in listed
 
 
 def test_bench_prints_figures(tmp_path):
@@ -177,11 +232,8 @@ def test_installed_package_carries_urdfs_and_scenarios(tmp_path):
 
 def test_lpf_controller_without_cutoff_is_a_user_error(tmp_path):
     f = tmp_path / "nolpf.toml"
-    f.write_text(
-        (Path(__file__).parent.parent / "scenarios" / "sim-one.toml")
-        .read_text()
-        .replace("lpf_cutoff = 4000.0", "")
-    )
+    src = (Path(__file__).parent.parent / "scenarios" / "sim-one.toml").read_text()
+    f.write_text(replaced(src, ("lpf_cutoff = 4000.0", "")))
     out = tdetsm("run", str(f), "--controller", "tsm-lpf", "--duration", "0.1", cwd=tmp_path)
     assert out.returncode == 2 and "control.lpf_cutoff" in out.stderr
     assert "Traceback" not in out.stderr
@@ -241,10 +293,29 @@ def test_compare_keeps_going_when_a_row_diverges(tmp_path):
         "--json",
         cwd=tmp_path,
     )
-    assert out.returncode == 0, out.stderr
-    rows = json.loads(out.stdout)["rows"]
+    rows = json.loads(out.stdout)["rows"]  # the whole table still prints
     assert [r["status"] for r in rows] == ["diverged", "diverged"]
     assert all("diverged at t =" in r["message"] and r["rms"] is None for r in rows)
+    # every row diverged: exit 1, one line saying so; the negative time is explained
+    assert out.returncode == 1 and len(out.stderr.strip().splitlines()) == 1
+    assert out.stderr.startswith("tdetsm: every run diverged; hsia: diverged at t = -")
+    assert "t < 0 is the start-up hold" in out.stderr
+
+
+def test_compare_with_one_row_finished_exits_0(tmp_path):
+    """Exit 1 is for a comparison where nothing finished; one diverged row is a result."""
+    (tmp_path / "wild.py").write_text(
+        "class Wild:\n"
+        "    def __init__(self, n): pass\n"
+        "    def reset(self, y0, tau0): pass\n"
+        "    def step(self, y, q_d, qd_d, qdd_d, tau_prev): return 1e4 * (y - q_d) + 50.0\n"
+    )
+    out = tdetsm(
+        "compare", "sim-two", "--duration", "1", "--controllers", "tsm,wild.py:Wild", "--json",
+        cwd=tmp_path,
+    )  # fmt: skip
+    rows = json.loads(out.stdout)["rows"]
+    assert [r["status"] for r in rows] == ["ok", "diverged"] and out.returncode == 0, out.stderr
 
 
 def test_a_file_that_cannot_be_written_is_one_line_and_exit_2(tmp_path):
@@ -357,3 +428,59 @@ def test_completion_of_a_scenario_gives_the_shipped_names_and_toml_files(tmp_pat
 def test_completion_of_robot_gives_the_robot_names(tmp_path):
     assert complete("tdetsm run sim-two --robot u", tmp_path) == ["ur3", "ur5", "ur10"]
     assert complete("tdetsm tune pu", tmp_path) == ["puma", "puma3"]  # a scenario or a robot
+
+
+def test_run_with_the_paper_payload_reports_table_5(tmp_path):
+    """`run puma --payload 2.15` is Table 5's case: its paper values are Table 5's, not Table
+    4's; at a payload the paper never ran there are none."""
+    out = tdetsm("run", "puma", "--payload", "2.15", "--duration", "0.5", "--json", cwd=tmp_path)
+    (row,) = json.loads(out.stdout)["rows"]
+    assert row["paper_rms"] == [1.1, 1.2, 1.5]
+    out = tdetsm("run", "puma", "--payload", "1.0", "--duration", "0.5", "--json", cwd=tmp_path)
+    assert json.loads(out.stdout)["rows"][0]["paper_rms"] is None
+    out = tdetsm("run", "puma", "--duration", "0.5", "--json", cwd=tmp_path)
+    assert json.loads(out.stdout)["rows"][0]["paper_rms"] == [1.1, 1.2, 1.4]
+
+
+@pytest.mark.parametrize(
+    "args, near",
+    [(["run", "sim-tow"], "did you mean 'sim-two'?"),
+     (["run", "track", "--robot", "ur55"], "did you mean 'ur5'?"),
+     (["run", "pumaa"], "did you mean 'puma'?")],
+)  # fmt: skip
+def test_a_misspelled_scenario_or_robot_gets_the_near_name(tmp_path, args, near):
+    out = tdetsm(*args, cwd=tmp_path)
+    assert out.returncode == 2 and near in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+    far = tdetsm("run", "zzzz", cwd=tmp_path)
+    assert far.returncode == 2 and "did you mean" not in far.stderr
+
+
+def test_a_seed_that_cannot_change_the_run_is_said(tmp_path):
+    """puma has no sensor noise: --seed changes nothing, and tdetsm says so (stderr, one line,
+    the run still made); sim-two has noise and no warning."""
+    quiet = tdetsm("run", "puma", "--seed", "3", "--duration", "0.3", "--json", cwd=tmp_path)
+    assert quiet.returncode == 0 and json.loads(quiet.stdout)["rows"]
+    assert quiet.stderr.startswith("tdetsm: warning: --seed 3: puma has no sensor noise")
+    noisy = tdetsm("run", "sim-two", "--seed", "3", "--duration", "0.3", cwd=tmp_path)
+    assert noisy.returncode == 0 and "warning" not in noisy.stderr
+    a = tdetsm("run", "puma", "--seed", "1", "--duration", "0.3", "--json", cwd=tmp_path)
+    rms = [json.loads(o.stdout)["rows"][0]["rms"] for o in (a, quiet)]
+    assert rms[0] == rms[1]  # truly the same run
+    batch = tmp_path / "seeds.toml"
+    batch.write_text('[batch]\nscenarios = ["puma"]\ncontrollers = ["tsm"]\nseeds = [1, 2]\n'
+                     "[batch.set]\nduration = 0.2\n")  # fmt: skip
+    out = tdetsm("batch", str(batch), "--dry-run", cwd=tmp_path)
+    assert out.returncode == 0 and "batch.seeds: 2 seeds, but no run has sensor noise" in out.stderr
+    drawn = tmp_path / "drawn.toml"
+    drawn.write_text(batch.read_text() + "[batch.random]\npayload = { uniform = [0.0, 1.0] }\n")
+    out = tdetsm("batch", str(drawn), "--dry-run", cwd=tmp_path)
+    assert out.returncode == 0 and "warning" not in out.stderr
+
+
+def test_list_fits_80_columns_with_every_name_first_on_its_line(tmp_path):
+    out = tdetsm("list", cwd=tmp_path, env={"COLUMNS": "80"})
+    lines = out.stdout.splitlines()
+    assert max(len(line) for line in lines) <= 80
+    starts = {line.split()[0] for line in lines if not line.startswith(" ")}
+    assert set(scenario_names()) <= starts

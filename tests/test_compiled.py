@@ -144,3 +144,17 @@ def test_compiled_friction_solve_is_the_python_solve(fixed):
         )
         for a, b in zip(got, ref, strict=True):
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * pscale)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sim-one", "sim-two", "scara-circle", "scara-chaotic", "puma"])
+def test_whole_paper_runs_of_the_two_engines_agree_in_their_rms(name):
+    """The paper's scenarios at full length, compiled against the Python engine: round-off
+    amplified by stick-slip and one-count flips of a quantized sensor can part the runs (see
+    test_plugins' puma bound), but every RMS agrees within 1 % and the same runs finish."""
+    sc = load_scenario(name)
+    for controller in ("hsia", "jin", "tsm"):
+        fast = simulate(sc, controller)
+        ref = simulate(sc, controller, engine="python")
+        assert (fast.engine, ref.engine) == ("compiled", "python")
+        assert np.allclose(fast.rms(), ref.rms(), rtol=0.01, atol=0.0), (controller, fast.rms())

@@ -4,6 +4,7 @@ without payload, and the gamma sweeps (Figs. 11, 15)."""
 import numpy as np
 import pinocchio as pin
 import pytest
+from textedit import replaced
 
 from tdetsm_cli import ScenarioError, UserInputError, load_scenario, metrics, simulate
 from tdetsm_cli.robots import load_robot, with_payload
@@ -195,12 +196,12 @@ def test_calibration_recovers_known_friction(tmp_path):
         ).rms()[0]
         * 1e3
     )
-    text = (
-        src.path.read_text()
-        .replace("coulomb = 20.0 ", "coulomb = 24.0 ")
-        .replace("static = 20.0 ", "static = 24.0 ")
-        .replace("duration = 10.0 ", "duration = 3.0 ")
-        .replace('notes = "gamma', f'rms = {{ hsia = [{float(target)!r}] }}\nnotes = "gamma')
+    text = replaced(
+        src.path.read_text(),
+        ("coulomb = 20.0 ", "coulomb = 24.0 "),
+        ("static = 20.0 ", "static = 24.0 "),
+        ("duration = 10.0 ", "duration = 3.0 "),
+        ('notes = "gamma', f'rms = {{ hsia = [{float(target)!r}] }}\nnotes = "gamma'),
     )
     path = tmp_path / "fit.toml"
     path.write_text(text)

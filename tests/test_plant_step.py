@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 from test_robots import SCENARIO, _urdf
+from textedit import replaced
 
 from tdetsm_cli import load_scenario, simulate
 from tdetsm_cli.errors import ScenarioError, SimulationDiverged
@@ -28,7 +29,7 @@ def _arm(tmp_path, damping, plant=""):
     (tmp_path / "arm.urdf").write_text(_urdf(LINK + JOINT.format(b=damping)))
     text = SCENARIO.format(urdf="arm.urdf", q="0.0, 5.0, 0.0", friction=plant)
     path = tmp_path / "arm.toml"
-    path.write_text(text.replace("m_bar = 0.01", "m_bar = 1e-3"))
+    path.write_text(replaced(text, ("m_bar = 0.01", "m_bar = 1e-3")))
     return path
 
 

@@ -7,6 +7,7 @@ import shutil
 import numpy as np
 import pinocchio as pin
 import pytest
+from textedit import replaced
 
 from tdetsm_cli import load_scenario, simulate
 from tdetsm_cli.errors import RobotError, ScenarioError
@@ -141,8 +142,11 @@ def test_effort_scaled_friction_and_a_scenario_on_example_robot_data_arms(tmp_pa
         mid = np.degrees(0.5 * (np.clip(r.lower, -3, 3) + np.clip(r.upper, -3, 3)))
         rows = ", ".join(f"[{m:.3f}, {m + 3:.3f}, {m:.3f}]" for m in mid)
         text = SCENARIO.format(urdf=name, q="0", friction="[friction]\ncoulomb = { effort = 0.01 }")
-        text = text.replace("positions_deg = [[0]]", f"positions_deg = [{rows}]")
-        text = text.replace("m_bar = 0.01", "m_bar = 0.05")
+        text = replaced(
+            text,
+            ("positions_deg = [[0]]", f"positions_deg = [{rows}]"),
+            ("m_bar = 0.01", "m_bar = 0.05"),
+        )
         path = tmp_path / f"{name}.toml"
         path.write_text(text)
         sc = load_scenario(path, {"run.duration": 1.0})
