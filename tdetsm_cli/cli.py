@@ -321,7 +321,7 @@ def run(scenario, controller, out, as_json, **opts):
     sc = load_scenario(scenario, values, origin)
     _seed_note(sc, opts["seed"])
     res = simulate(sc, controller)
-    rep = metrics.report(sc, {controller: res})
+    rep = metrics.comparison(sc, {controller: res})
     if out:
         path = str(sc.path.resolve())
         saved.save_run(
@@ -526,7 +526,7 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
             scenario, values, origin, controllers=names, payload=payload, workers=workers
         )
     _seed_note(sc, opts["seed"])
-    rep = metrics.report(sc, outcomes)
+    rep = metrics.comparison(sc, outcomes)
     if plot_file:
         from . import plots
 

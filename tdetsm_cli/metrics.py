@@ -74,7 +74,9 @@ def paper_values(scenario: Scenario, controller: str, payload: float) -> list[fl
     return paper.get("rms", {}).get(controller) if payload == 0.0 else None
 
 
-def report(scenario: Scenario, outcomes: dict[str, SimulationResult | SimulationDiverged]) -> dict:
+def comparison(
+    scenario: Scenario, outcomes: dict[str, SimulationResult | SimulationDiverged]
+) -> dict:
     """The comparison of ``outcomes`` (controller name -> result or divergence)."""
     unit = scenario.unit
     rows = []

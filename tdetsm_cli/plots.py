@@ -35,6 +35,7 @@ import matplotlib.pyplot as plt
 
 from .batchfile import ALIASES, lookup, show_value
 from .errors import UserInputError
+from .params import PARAMS
 from .saved import load_run
 from .scenarios import UNIT_LABELS, UNITS
 from .summary import columns_and_unit, summarize
@@ -44,19 +45,10 @@ RUN_KINDS = ("tracking", "error", "torque", "tde")
 SUFFIXES = (".png", ".pdf", ".svg")
 DEG = 180.0 / math.pi
 
-# The unit of a scenario key as a plotted value (legends, axes, ticks); a key missing here is
-# a pure number (gamma, a seed).  Keys as in the scenario files, or the batch's short names.
-PARAM_UNITS = {
-    "robot.payload": "kg",
-    "control.m_bar": "kg m^2",
-    "control.k_p": "1/s^2",
-    "control.k_d": "1/s",
-    "control.beta": "(rad/s^2)/(rad/s)^gamma",
-    "control.lpf_cutoff": "rad/s",
-    "control.period": "s",
-    "run.duration": "s",
-    "plant.step": "s",
-    "startup.hold": "s",
+# The unit of a scenario key as a plotted value (legends, axes, ticks): the registry's
+# (params.py), and the friction levels a batch may draw; a key missing here is a pure number
+# (gamma, a seed).  Keys as in the scenario files, or the batch's short names.
+PARAM_UNITS = {p.key: p.unit for p in PARAMS if p.unit} | {
     "friction.coulomb": "N m",
     "friction.static": "N m",
     "friction.viscous": "N m s/rad",

@@ -133,7 +133,7 @@ def compare(
     sc, outcomes = compare_outcomes(
         scenario, overrides, origin, controllers=controllers, payload=payload, workers=workers
     )
-    return metrics.report(sc, outcomes)
+    return metrics.comparison(sc, outcomes)
 
 
 def compare_outcomes(
@@ -340,7 +340,7 @@ def reproduce(gammas: list[float] | None = None, workers: int | None = None) -> 
     for kind, title, sc, keys, count in jobs:
         chunk, i = outcomes[i : i + count], i + count
         if kind == "table":
-            rep = metrics.report(sc, dict(zip(keys, chunk, strict=True)))
+            rep = metrics.comparison(sc, dict(zip(keys, chunk, strict=True)))
             rep["title"] = title
             tables.append(rep)
         else:

@@ -144,7 +144,7 @@ def tables(default_runs):
         outcomes = dict(default_runs[name])
         if name == "puma":
             outcomes["tsm@2.15"] = simulate(load_scenario("puma", {"robot.payload": 2.15}), "tsm")
-        out[name] = metrics.report(load_scenario(name), outcomes)
+        out[name] = metrics.comparison(load_scenario(name), outcomes)
     return out
 
 
