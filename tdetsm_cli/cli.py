@@ -149,6 +149,10 @@ class _Version:
             return __version__
 
 
+JSON = click.option(  # every command that prints a result; the printing is _emit's
+    "--json", "as_json", is_flag=True, help="Print one JSON object and nothing else."
+)
+
 WORKERS = click.option(
     "--workers",
     type=click.IntRange(min=1),
@@ -228,9 +232,7 @@ def scenario_options(f):
     for decorator in reversed(
         [
             *(_param_option(p) for p in params.CLI),
-            click.option(
-                "--json", "as_json", is_flag=True, help="Print one JSON object and nothing else."
-            ),
+            JSON,
         ]
     ):
         f = decorator(f)
@@ -270,7 +272,7 @@ def list_cmd():
 
 
 @cli.command(short_help="List the robots, their joints and limits.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@JSON
 def robots(as_json):
     """List the robots: urdf/'s and example-robot-data's arms, with joints, limits, mass.
 
@@ -369,7 +371,7 @@ def run(scenario, controller, out, as_json, **opts):
     help="local, dask-local (a LocalCluster of --workers processes) or dask://HOST:PORT.",
 )
 @WORKERS
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@JSON
 def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
     """Run a batch file: scenarios x controllers x parameter grid x seeds.
 
@@ -425,14 +427,12 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
             advance(len(chunk))
     rep = summary.summarize(folder)
     rep.update(ran=len(pending), skipped=len(b.runs) - len(pending), failed_now=failed)
-    if as_json:
-        click.echo(json.dumps(rep))
-        return
-    report.print_summary(rep, _console())
-    click.echo(
-        f"{len(pending)} runs done now, {len(b.runs) - len(pending)} already in "
-        f"{folder / 'results.csv'}; {failed} failed"
-    )
+    _emit(rep, as_json, report.print_summary)
+    if not as_json:
+        click.echo(
+            f"{len(pending)} runs done now, {len(b.runs) - len(pending)} already in "
+            f"{folder / 'results.csv'}; {failed} failed"
+        )
 
 
 @cli.command(short_help="A batch folder's results: mean and spread over seeds.")
@@ -443,7 +443,7 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
     help="Group by this parameter (repeat; default: every "
     "batch parameter, so that the spread is over the seeds).",
 )
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@JSON
 @click.option("--csv", "as_csv", is_flag=True, help="Print the table as CSV.")
 def summarize(folder, by, as_json, as_csv):
     """The results table of a batch folder: mean and spread over seeds.
@@ -467,7 +467,7 @@ def summarize(folder, by, as_json, as_csv):
 
 @cli.command(short_help="Run a saved run again and check it gives the same numbers.")
 @click.argument("folder", type=click.Path(file_okay=False))
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@JSON
 def rerun(folder, as_json):
     """Run a saved run again from its run.json and compare every array, bit for bit.
 
@@ -574,7 +574,7 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     help="Save a scenario with the tuned gains (it extends the tuned one).",
 )
 @WORKERS
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@JSON
 def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
     """Tune the gains by the paper's guideline (Sec. 4.4), without the model.
 
@@ -613,13 +613,11 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
         tmp.write_text(tuning.scenario_text(rep))
         os.replace(tmp, write_file)
         rep["written"] = write_file
-    if as_json:
-        click.echo(json.dumps(rep))
-        return
-    report.print_tune(rep, _console())
-    click.echo(tuning.toml_snippet(rep))
-    if write_file:
-        click.echo(f"saved: {write_file}")
+    _emit(rep, as_json, report.print_tune)
+    if not as_json:
+        click.echo(tuning.toml_snippet(rep))
+        if write_file:
+            click.echo(f"saved: {write_file}")
 
 
 @cli.command(short_help="Plot saved runs, a batch or a sweep, as the paper's figures.")
@@ -661,7 +659,7 @@ def plot(paths, kind, param, output):
 @click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True)
 @_param_options("duration", "payload", "robot", brief=True)
 @WORKERS
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@JSON
 def sweep(scenario, controller, workers, as_json, **opts):
     """One run per value of gamma, beta or an M_bar scale: RMS per column against the value.
 
@@ -695,7 +693,7 @@ def sweep(scenario, controller, workers, as_json, **opts):
     show_default=True,
     help="Most Hsia runs the fit may take.",
 )
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@JSON
 def calibrate(scenario, max_evals, as_json):
     """Fit the Coulomb friction levels to the paper's Hsia row, then compare every controller.
 
@@ -715,7 +713,7 @@ def calibrate(scenario, max_evals, as_json):
 
 @cli.command(short_help="Every table and gamma sweep of the paper, beside the paper's.")
 @WORKERS
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@JSON
 def reproduce(workers, as_json):
     """Every table of the paper and the gamma sweeps of Figs. 11 and 15, ours beside the paper's.
 
@@ -780,7 +778,7 @@ def _busy(quiet: bool, text: str) -> busy:
     help="Batches of 1, 10, 100 and 1000 runs on 1 worker and on all cores.",
 )
 @WORKERS
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
+@JSON
 def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, workers, as_json):
     """Benchmark: simulated seconds per wall second, and where the time goes.
 
