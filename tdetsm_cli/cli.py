@@ -519,8 +519,10 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     names = None
     if controllers:
         names = [check_controller(c.strip(), "--controllers") for c in controllers.split(",")]
-    if plot_file and not plot_file.lower().endswith((".png", ".pdf", ".svg")):
-        raise UserInputError(f"--plot {plot_file}: the file must end in .png, .pdf or .svg")
+    if plot_file:  # refused before the runs: its suffix, its folder
+        from . import plots
+
+        plots.check_output(plot_file, "--plot")
     with _busy(as_json, f"simulating {scenario} ..."):
         sc, outcomes = studies.compare_outcomes(
             scenario, values, origin, controllers=names, payload=payload, workers=workers
@@ -530,7 +532,7 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     if plot_file:
         from . import plots
 
-        rep["plot"] = str(plots.save(plots.comparison(sc, outcomes), plot_file))
+        rep["plot"] = str(plots.save(plots.comparison(sc, outcomes), plot_file, "--plot"))
     _emit(rep, as_json, report.print_comparison)
     if plot_file and not as_json:
         click.echo(f"figure: {plot_file}")
@@ -645,11 +647,10 @@ def plot(paths, kind, param, output):
     """
     from . import plots
 
-    if output and Path(output).suffix.lower() not in plots.SUFFIXES:  # before the figure
-        raise UserInputError(f"--output {output}: the file must end in .png, .pdf or .svg")
+    target = plots.check_output(output or Path(paths[0]) / "x.png")  # before the figure
     kind = kind or ("sweep" if param else plots.choose_kind(list(paths)))
     fig = plots.figure(list(paths), kind, param)
-    target = plots.save(fig, output or Path(paths[0]) / f"{kind}.png")
+    target = plots.save(fig, output or target.with_name(f"{kind}.png"))
     click.echo(str(target))
 
 
@@ -824,6 +825,10 @@ def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, workers
     report.print_bench(head, rows, _console())
 
 
+def _one_line(message: str) -> str:
+    return " ".join(message.split())
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the CLI, turning tdetsm's own errors into one line and an exit status."""
     try:
@@ -831,8 +836,12 @@ def main(argv: list[str] | None = None) -> None:
     except click.exceptions.Abort:
         click.echo("tdetsm: aborted", err=True)
         sys.exit(130)
+    except click.UsageError as exc:  # a bad option or argument: one line, not the usage block
+        where = f"{exc.ctx.command_path}: " if exc.ctx and exc.ctx.command_path != "tdetsm" else ""
+        click.echo(f"tdetsm: error: {where}{_one_line(exc.format_message())}", err=True)
+        sys.exit(2)
     except click.ClickException as exc:
-        exc.show()
+        click.echo(f"tdetsm: error: {_one_line(exc.format_message())}", err=True)
         sys.exit(exc.exit_code)
     except UserInputError as exc:
         click.echo(f"tdetsm: error: {exc}", err=True)

@@ -32,6 +32,9 @@ def _scaled(values, scale: float) -> list[float | None]:
     return [None if math.isnan(x) else float(x) * scale for x in values]
 
 
+TIMING = "timing"  # the one key of a --json output that differs between identical runs
+
+
 def result_row(result: SimulationResult, unit: str) -> dict:
     """One controller's figures, errors in ``unit``."""
     k = UNITS[unit]
@@ -43,7 +46,6 @@ def result_row(result: SimulationResult, unit: str) -> dict:
         "max": _scaled(result.max_error(), k),
         "tau_rms": _scaled(result.tau_rms(), 1.0),
         "saturation_count": [int(x) for x in result.saturation_count()],
-        "wall_time": result.wall_time,
         "engine": result.engine,
         "workers": result.workers,
     }
@@ -114,6 +116,13 @@ def comparison(
         "settle_time": scenario.settle_time,
         "error": ERROR_DEFINITION[scenario.output.space],
         "seed": scenario.seed,
+        # how long each run took, s, keyed as ``outcomes`` (controller, or controller@kg):
+        # apart from the results, so that two runs' results compare equal without it
+        TIMING: {
+            "wall_s": {
+                key: o.wall_time for key, o in outcomes.items() if isinstance(o, SimulationResult)
+            }
+        },
     }
     order = scenario.paper.get("order")
     if order:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -489,12 +490,26 @@ def comparison(sc, outcomes: dict):
     return fig
 
 
-def save(fig, path: str | Path) -> Path:
-    """Write ``fig`` as PNG, PDF or SVG, by the file's suffix."""
+def check_output(path: str | Path, option: str = "--output") -> Path:
+    """The figure's file, refused before anything is drawn: a .png, .pdf or .svg in a folder
+    that exists (no folder is made that was not asked for)."""
     path = Path(path)
     if path.suffix.lower() not in SUFFIXES:
-        raise UserInputError(f"--output {path}: the file must end in .png, .pdf or .svg")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+        raise UserInputError(f"{option} {path}: the file must end in .png, .pdf or .svg")
+    if not path.parent.is_dir():
+        raise UserInputError(f"{option} {path}: no folder {path.parent} (make it first)")
+    return path
+
+
+def save(fig, path: str | Path, option: str = "--output") -> Path:
+    """Write ``fig`` as PNG, PDF or SVG, by the file's suffix: whole or not at all (drawn to a
+    temporary file beside it, then renamed; the temporary file is removed on failure)."""
+    path = check_output(path, option)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        fig.savefig(tmp, dpi=130, format=path.suffix.lower()[1:])
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
     return path

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import os
 import sys
 from dataclasses import dataclass, replace
@@ -189,10 +190,27 @@ def describe(robot: Robot) -> dict:
     }
 
 
+INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
 def _arm_xml(path: Path) -> str:
     """The URDF's text for Pinocchio: continuous joints as revolute on [-4 pi, 4 pi] (the same
     dynamics; q stays one angle per joint), a floating or planar joint refused."""
     root = _parse_xml(path)
+    for link in root.iter("link"):  # urdfdom would read a bad value as no inertia at all
+        for tag, keys in (("mass", ("value",)), ("inertia", INERTIA_KEYS)):
+            for node in link.iter(tag):
+                for key in keys:
+                    text = node.get(key, "0")
+                    try:
+                        ok = math.isfinite(float(text))
+                    except ValueError:
+                        ok = False
+                    if not ok:
+                        raise RobotError(
+                            f"{path}: link {link.get('name')!r}: <{tag} {key}={text!r}> is not a "
+                            f"finite number ({'kg' if tag == 'mass' else 'kg m^2'})"
+                        )
     for joint in root.iter("joint"):
         kind = joint.get("type")
         if kind in ("floating", "planar"):
@@ -214,6 +232,14 @@ def _check_inertia(path: Path, model: pin.Model) -> None:
     """Every body inertia positive semi-definite; M(q) positive definite at mid-range."""
     for i in range(1, model.njoints):
         I = model.inertias[i]
+        if not (
+            np.isfinite(I.mass) and np.isfinite(I.inertia).all() and np.isfinite(I.lever).all()
+        ):
+            raise RobotError(
+                f"{path}: the link carried by joint {model.names[i]!r} has a mass, centre of "
+                f"mass or inertia that is not a finite number (mass {I.mass:g} kg): give its "
+                "<inertial> finite values"
+            )
         eig = np.linalg.eigvalsh(I.inertia)
         if I.mass < 0 or eig.min() < -1e-12 * max(1.0, eig.max()):
             raise RobotError(

@@ -12,6 +12,7 @@ from importlib.metadata import version
 from pathlib import Path
 from types import SimpleNamespace
 
+import click
 import pytest
 from click.testing import CliRunner
 from textedit import replaced
@@ -144,7 +145,7 @@ def test_user_errors_exit_2_with_one_line_and_no_traceback(tmp_path, args, needl
     assert out.returncode == 2, (out.stdout, out.stderr)
     assert needle in out.stderr
     assert "Traceback" not in out.stderr + out.stdout
-    assert len([ln for ln in out.stderr.splitlines() if ln.strip()]) <= 3
+    assert len(out.stderr.strip().splitlines()) == 1 and out.stdout == ""
 
 
 def test_bad_scenario_file_names_file_and_key(tmp_path):
@@ -484,3 +485,47 @@ def test_list_fits_80_columns_with_every_name_first_on_its_line(tmp_path):
     assert max(len(line) for line in lines) <= 80
     starts = {line.split()[0] for line in lines if not line.startswith(" ")}
     assert set(scenario_names()) <= starts
+
+
+@pytest.mark.parametrize("command", sorted(cli.commands))
+def test_every_commands_usage_errors_are_one_line_and_exit_2(tmp_path, command):
+    """click's own errors (an unknown option, a missing argument, a value of the wrong type)
+    are one line on stderr naming the command, exit 2, nothing on stdout, nothing written."""
+    cmd = cli.commands[command]
+    cases = [[command, "--no-such-option"]]
+    if any(isinstance(p, click.Argument) and p.required for p in cmd.params):
+        cases.append([command])  # the argument missing
+    numeric = [p for p in cmd.params if isinstance(p, click.Option) and p.type.name == "integer"]
+    cases += [[command, "x", p.opts[0], "not-a-number"] for p in numeric[:1]]
+    for args in cases:
+        out = tdetsm(*args, cwd=tmp_path)
+        assert out.returncode == 2, (args, out.stderr)
+        assert out.stdout == "" and "Traceback" not in out.stderr, args
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("tdetsm: error: "), (args, lines)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["run", "compare"])
+def test_json_results_are_the_same_bytes_once_the_timing_is_dropped(tmp_path, command):
+    """Run times live in one "timing" object apart from the results: two runs of the same
+    inputs and seed print the same results, byte for byte, without it."""
+    args = (command, "sim-two", "--duration", "0.3", "--seed", "4", "--json")
+    a, b = (json.loads(tdetsm(*args, cwd=tmp_path).stdout) for _ in range(2))
+    assert set(a["timing"]["wall_s"]) == {r["controller"] for r in a["rows"]}
+    assert all(w > 0.0 for w in a["timing"]["wall_s"].values())
+    a.pop("timing"), b.pop("timing")
+    assert json.dumps(a) == json.dumps(b)
+
+
+def test_plot_and_compare_make_no_folder_they_were_not_asked_for(tmp_path):
+    """An output in a folder that does not exist is refused before anything runs (one line,
+    exit 2) and the folder is not made."""
+    for args in (
+        ["compare", "sim-two", "--duration", "0.2", "--plot", "nowhere/deep/x.png"],
+        ["plot", str(tmp_path), "-o", "nowhere/deep/x.png"],
+    ):
+        out = tdetsm(*args, cwd=tmp_path)
+        assert out.returncode == 2 and "no folder nowhere/deep" in out.stderr, out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1 and out.stdout == ""
+        assert not (tmp_path / "nowhere").exists()

@@ -101,6 +101,13 @@ def test_a_user_urdf_with_missing_meshes_loads_and_its_dynamics_tag_is_the_defau
         (LINK.format(m=1.0, i=0.01) + JOINT.format(t="floating"), "is floating"),
         (LINK.format(m=1.0, i=0.01) + JOINT.format(t="fixed"), "no movable joint"),
         ("<link name='l1'/>" + JOINT.format(t="revolute"), "not positive definite"),
+        *(
+            (LINK.format(m=m, i=i) + JOINT.format(t="revolute"), f"link 'l1': <{tag}")
+            for m, i, tag in [
+                (bad, 0.01, "mass value=") if k % 2 == 0 else (1.0, bad, "inertia ixx=")
+                for k, bad in enumerate(["inf", "-inf", "nan", "1e999", "NaN", "infinity"])
+            ]
+        ),
     ],
 )
 def test_urdfs_that_cannot_be_simulated_are_named_with_the_cause(tmp_path, body, needle):

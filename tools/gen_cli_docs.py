@@ -88,14 +88,17 @@ tdetsm --version                              # tdetsm 0.1.0: the installed vers
   "columns", "values", "rms": [[one list per value]], "best" (per column), "best_overall",
   ...}`. The best overall value has the smallest mean, over the columns, of RMS divided by
   that column's minimum. gamma = 0 is the sliding-mode law (33), gamma = 1 Jin's law (32).
+  The time each run took is kept apart, in one `"timing"` object (`{"wall_s": {controller:
+  s}}`): drop it, and two runs of the same inputs and seed print the same bytes.
 - **`--workers N`** (`compare`, `sweep`, `reproduce`, `tune`, `batch`, `bench`): the runs go
   to N threads of the compiled core, or to N worker processes for runs that hold the GIL
   (plug-ins, the Python engine); by default the machine's cores. Each run is independent and
   deterministic, so the numbers do not depend on N.
-- **Exit status:** every user error (a bad option, file or field) prints one line on stderr
-  and exits with status 2. A run that diverges says when, on which joint and why, and exits
-  with status 1. In `compare`, a controller that diverges gets a marked row and the others
-  still run. `rerun` exits 1 when any array differs.
+- **Exit status:** 0 done; 1 a run diverged or failed (it says when, on which joint and why),
+  `compare` where every row diverged, `rerun` where an array differs; 2 a user error (a bad
+  option, file or field, or a plug-in that fails), one line on stderr, nothing on stdout and
+  nothing written; 130 interrupted (Ctrl-C). In `compare`, a controller that diverges gets a
+  marked row and the others still run. A negative time in a message is the start-up hold.
 - **Start-up time:** the commands import numpy, Pinocchio, scipy and matplotlib only when they
   need them. `tdetsm --help`, `--version` and a completion start in under 0.1 s, `list` in
   about 0.2 s (listing the controllers imports numpy), and `robots` in about 0.3 s
