@@ -31,10 +31,11 @@ of one seed are the controllers', not the draws').
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
-import tomllib
+import math
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +46,7 @@ import numpy as np
 from . import params
 from .controllers import CONTROLLERS
 from .errors import ScenarioError, UserInputError
+from .paths import printable, read_toml
 from .scenarios import Scenario, load_scenario, resolve_scenario
 
 ALIASES = params.aliases()  # short name -> dotted key, from the registry (params.py)
@@ -59,6 +61,15 @@ BATCH_KEYS = {
     "random",
 }
 DISTRIBUTIONS = ("uniform", "normal", "scale", "choice")
+# At most 100 000 runs per batch, counted from the sizes (scenarios x controllers x grid points
+# x seeds) before anything is expanded.  Every run is validated and kept (its Run, ~1 kB, and
+# a row of results.csv, ~300 B) before the first one starts, and --dry-run lists them all:
+# 100 000 is ~0.1 GB and a few seconds, and days of simulation even at 1 s a run.  A bigger
+# study is several batch files (their results folders summarized apart).
+MAX_RUNS = 100_000
+# At most 1000 values in a { choice = [...] }: each is validated by loading the scenario
+# with it (~10 ms), whether or not a seed draws it.
+MAX_CHOICES = 1000
 
 
 @dataclass(frozen=True)
@@ -104,7 +115,13 @@ class Batch:
 
 
 def _fail(file, key: str, msg: str) -> UserInputError:
-    return UserInputError(f"{file}: {key}: {msg}")
+    return UserInputError(f"{printable(str(file))}: {printable(key)}: {printable(msg)}")
+
+
+def _shown(value: Any) -> str:
+    """A value as an error shows it: its repr, cut past 60 characters."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _dotted(file, where: str, key: str) -> str:
@@ -159,6 +176,10 @@ def _check_random(file, key: str, spec: Any) -> None:
     if kind == "choice":
         if not (isinstance(args, list) and args and all(_is_value(a) for a in args)):
             raise _fail(file, where, "choice needs a non-empty list of values")
+        if len(args) > MAX_CHOICES:
+            raise _fail(
+                file, where, f"choice of {len(args):,} values; at most {MAX_CHOICES:,} values"
+            )
         return
     ok = (
         isinstance(args, list)
@@ -166,11 +187,13 @@ def _check_random(file, key: str, spec: Any) -> None:
         and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args)
     )
     if not ok:
-        raise _fail(file, where, f"{kind} needs two numbers, got {args!r}")
+        raise _fail(file, where, f"{kind} needs two numbers, got {_shown(args)}")
+    if not all(math.isfinite(a) for a in args):
+        raise _fail(file, where, f"{kind} needs two finite numbers, got {_shown(args)}")
     if kind in ("uniform", "scale") and not args[0] <= args[1]:
-        raise _fail(file, where, f"{kind} = [lo, hi] needs lo <= hi, got {args!r}")
+        raise _fail(file, where, f"{kind} = [lo, hi] needs lo <= hi, got {_shown(args)}")
     if kind == "normal" and not args[1] >= 0:
-        raise _fail(file, where, f"normal = [mean, sd] needs sd >= 0, got {args!r}")
+        raise _fail(file, where, f"normal = [mean, sd] needs sd >= 0, got {_shown(args)}")
 
 
 def lookup(raw: dict, dotted: str):
@@ -186,18 +209,12 @@ def lookup(raw: dict, dotted: str):
 def load_batch(path: str | Path) -> Batch:
     """Read, validate and expand a batch file; every run's scenario is validated too."""
     file = Path(path)
-    try:
-        with open(file, "rb") as fh:
-            doc = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise UserInputError(f"{file}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise UserInputError(f"{file}: cannot be read ({exc.strerror})") from None
+    doc = read_toml(file, UserInputError, "batch file")  # size, encoding, nesting checked
     extra = set(doc) - {"batch"}
     if extra or not isinstance(doc.get("batch"), dict):
         raise UserInputError(
-            f"{file}: needs one [batch] table and nothing else"
-            + (f" (found {', '.join(sorted(extra))})" if extra else "")
+            f"{printable(str(file))}: needs one [batch] table and nothing else"
+            + (f" (found {printable(', '.join(sorted(extra)))[:200]})" if extra else "")
         )
     b = doc["batch"]
     unknown = set(b) - BATCH_KEYS
@@ -244,10 +261,11 @@ def load_batch(path: str | Path) -> Batch:
                 except UserInputError as exc:
                     raise _fail(file, "batch.controllers", str(exc)) from None
     seeds = b.get("seeds", [1])
+    seed_count = None  # seeds = N: the list 1..N is made once N is counted (MAX_RUNS)
     if isinstance(seeds, int) and not isinstance(seeds, bool):
         if seeds < 1:
             raise _fail(file, "batch.seeds", f"a count must be >= 1, got {seeds}")
-        seeds = list(range(1, seeds + 1))
+        seed_count, seeds = seeds, [1]
     if not (
         isinstance(seeds, list)
         and seeds
@@ -258,7 +276,7 @@ def load_batch(path: str | Path) -> Batch:
         raise _fail(file, "batch.seeds", "lists a seed twice")
     save_series = b.get("save_series", False)
     if not isinstance(save_series, bool):
-        raise _fail(file, "batch.save_series", f"must be true or false, got {save_series!r}")
+        raise _fail(file, "batch.save_series", f"must be true or false, got {_shown(save_series)}")
 
     # parameters
     fixed, grid, random = (b.get(k, {}) for k in ("set", "grid", "random"))
@@ -281,30 +299,51 @@ def load_batch(path: str | Path) -> Batch:
             raise _fail(
                 file,
                 f"batch.set.{key}",
-                f"must be a number, a string or a list of numbers, got {value!r}",
+                f"must be a number, a string or a list of numbers, got {_shown(value)}",
             )
     for key, values in grid.items():
         if not (isinstance(values, list) and values):
             raise _fail(
-                file, f"batch.grid.{key}", f"must be a non-empty list of values, got {values!r}"
+                file,
+                f"batch.grid.{key}",
+                f"must be a non-empty list of values, got {_shown(values)}",
             )
         for v in values:
             if not _is_value(v):
                 raise _fail(
                     file,
                     f"batch.grid.{key}",
-                    f"a value must be a number, a string or a list of numbers, got {v!r}",
+                    f"a value must be a number, a string or a list of numbers, got {_shown(v)}",
                 )
     for key, spec in random.items():
         _check_random(file, key, spec)
 
-    # expand
+    # count the runs from the sizes, then load each scenario, then expand
+    sizes = {"batch.scenarios": len(names)}
+    if controllers:
+        sizes["batch.controllers"] = len(controllers)
+    sizes["batch.grid"] = math.prod(len(v) for v in grid.values())
+    sizes["batch.seeds"] = seed_count or len(seeds)
+    _check_count(file, sizes, grid)
+    if seed_count is not None:
+        seeds = list(range(1, seed_count + 1))
+    fixed_over = {ALIASES.get(k, k): v for k, v in fixed.items()}
+    bases = {  # each scenario as the batch sets it (a failure names the file's own key)
+        s: _loaded(file, paths[s], fixed_over, "batch.set" if fixed else "batch.scenario")
+        for s in names
+    }
+    if not controllers:  # each scenario's own comparison: its rows counted now
+        total = sum(len(sc.controllers) for sc in bases.values())
+        each = {"batch.controllers": -(-total // len(names))}  # per scenario, rounded up
+        sizes = {k: v for k, v in sizes.items() if k == "batch.scenarios"} | each | sizes
+        _check_count(file, sizes, grid, total * sizes["batch.grid"] * sizes["batch.seeds"])
+    for s in names:  # every value a draw may give, drawn or not
+        _check_support(file, s, paths[s], bases[s], fixed_over, random)
+
     runs: list[Run] = []
     points = list(itertools.product(*grid.values())) if grid else [()]
     for s in names:
-        base = _loaded(
-            file, paths[s], {ALIASES.get(k, k): v for k, v in fixed.items()}, "batch.set"
-        )
+        base = bases[s]
         for controller in controllers or list(base.controllers):
             for point in points:
                 for seed in seeds:
@@ -325,15 +364,20 @@ def load_batch(path: str | Path) -> Batch:
                     ident = json.dumps([s, controller, seed, sorted(over.items())], sort_keys=True)
                     run_id = hashlib.sha1(ident.encode()).hexdigest()[:12]
                     runs.append(Run(run_id, s, paths[s], controller, seed, values, over))
-    # every run's scenario must load (a grid value out of range names its run)
+    # every run's scenario must load (a grid value out of range names its run); the seed
+    # (run.seed) changes no other field, so the runs that differ only in it share one load
     checked: dict[str, Scenario] = {}
     outputs: dict[tuple, None] = {}
     scenarios: dict[str, Scenario] = {}
     for r in runs:
-        key = json.dumps([r.path, sorted(r.overrides.items())], sort_keys=True)
+        rest = sorted((k, v) for k, v in r.overrides.items() if k != "run.seed")
+        key = json.dumps([r.path, rest], sort_keys=True)
         if key not in checked:
             checked[key] = _loaded(file, r.path, r.overrides, f"run {r.run_id} ({describe(r)})")
-        sc = scenarios[r.run_id] = checked[key]
+        sc = checked[key]
+        if sc.seed != r.seed:
+            sc = dataclasses.replace(sc, seed=r.seed, raw=_with_seed(sc.raw, r.seed))
+        scenarios[r.run_id] = sc
         outputs[(sc.output.space, sc.output.columns, sc.robot.joint_names)] = None
         if r.controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
             raise _fail(
@@ -353,11 +397,87 @@ def load_batch(path: str | Path) -> Batch:
     )
 
 
+_SIZE_WORDS = {
+    "batch.scenarios": ("scenario", "scenarios"),
+    "batch.controllers": ("controller", "controllers"),
+    "batch.grid": ("grid point", "grid points"),
+    "batch.seeds": ("seed", "seeds"),
+}
+
+
+def _check_count(
+    file, sizes: dict[str, int], grid: dict[str, list], total: int | None = None
+) -> None:
+    """Refuse more than MAX_RUNS runs, from the sizes alone (nothing is expanded), naming the
+    largest factor's key first and every factor with its key.  ``sizes`` without
+    batch.controllers: a count before the scenarios are loaded, one controller each."""
+    total = math.prod(sizes.values()) if total is None else total
+    if total <= MAX_RUNS:
+        return
+    keys = {k: k for k in sizes}
+    if len(grid) > 1:  # which keys make the grid's points
+        keys["batch.grid"] += ": " + " x ".join(f"{k} {len(v):,}" for k, v in grid.items())
+    parts = " x ".join(f"{n:,} {_SIZE_WORDS[k][n != 1]} ({keys[k]})" for k, n in sizes.items())
+    if "batch.controllers" not in sizes:
+        parts += " x each scenario's controllers"
+    largest = max(sizes, key=lambda k: sizes[k])
+    raise _fail(file, largest, f"{total:,} runs ({parts}); at most {MAX_RUNS:,} runs per batch")
+
+
+def _check_support(file, name: str, path: str, base: Scenario, fixed: dict, random: dict) -> None:
+    """What a [batch.random] draw may give loads as that key's value, drawn or not: every
+    choice; for the continuous ones (bounds finite and ordered: _check_random) a value of
+    their support, the middle of uniform's, normal's mean, the value scaled by the middle
+    factor: the key takes a number (or the scaled list) there.  Every drawn value is loaded
+    with its run as well.  (The bounds themselves are not loaded: puma's friction.coulomb
+    scaled by 1.2 passes its friction.static by 1e-4, and no seed draws that close.)"""
+    for key, spec in random.items():
+        dotted = ALIASES.get(key, key)
+        kind, args = next(iter(spec.items()))
+        where = f"batch.random.{key}"
+        if kind == "choice":
+            values = list({json.dumps(v): v for v in args}.values())  # each once
+        elif kind == "uniform":
+            values = [0.5 * (float(args[0]) + float(args[1]))]
+        elif kind == "normal":
+            values = [float(args[0])]
+        else:
+            value = lookup(base.raw, dotted)
+            if value is None:
+                raise _fail(
+                    file, where, f"scale needs a value of {dotted} in {name}, which has none"
+                )
+            if not _is_value(value) or isinstance(value, str):
+                raise _fail(
+                    file,
+                    where,
+                    f"scale needs a number or a list of numbers at {dotted} in {name}, "
+                    f"got {_shown(value)}",
+                )
+            values = [_draw_scaled(value, 0.5 * (float(args[0]) + float(args[1])))]
+        for v in values:
+            what = f"{where}: {kind} value {_shown(v)} in {name}"
+            _loaded(file, path, dict(fixed, **{dotted: v}), what)
+
+
+def _draw_scaled(base: Any, factor: float) -> Any:
+    """``base`` (a number or a list of numbers) times ``factor``, as _draw makes it."""
+    if isinstance(base, list):
+        return [float(x) * factor for x in base]
+    return float(base) * factor
+
+
+def _with_seed(raw: dict, seed: int) -> dict:
+    """A scenario's tables with ``run.seed`` set, as load_scenario's overrides set it."""
+    run = raw.get("run")
+    return dict(raw, run=dict(run if isinstance(run, dict) else {}, seed=seed))
+
+
 def _loaded(file, path: str, overrides: dict, where: str):
     try:
         return load_scenario(path, overrides)
     except ScenarioError as exc:
-        raise UserInputError(f"{file}: {where}: {exc}") from None
+        raise _fail(file, where, str(exc)) from None
 
 
 def describe(run: Run) -> str:

@@ -8,11 +8,10 @@ under the same names).
 from __future__ import annotations
 
 import functools
-import tomllib
 from pathlib import Path
 
 from .errors import ScenarioError
-from .paths import data_dir, resolve, shipped_names
+from .paths import MAX_EXTENDS, data_dir, resolve, shipped_names
 
 # ---------------------------------------------------------------------------------------
 # Scenarios: the TOML files, read and merged along their ``extends`` (validated in scenarios)
@@ -41,13 +40,10 @@ def resolve_scenario(name_or_path: str | Path) -> Path:
 
 
 def read_toml(path: Path) -> dict:
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot be read ({exc.strerror})") from None
+    """paths.read_toml (size, encoding and nesting checked first) for the listing."""
+    from .paths import read_toml as checked
+
+    return checked(path, ScenarioError, "scenario file")
 
 
 def merge(base: dict, child: dict) -> dict:
@@ -82,6 +78,8 @@ def read_merged(path: Path, seen: set) -> dict:
     key = parent_path.resolve()
     if key in seen:
         raise ScenarioError(f"{path}: extends: {parent!r} extends itself in a loop")
+    if len(seen) >= MAX_EXTENDS:
+        raise ScenarioError(f"{path}: extends: a chain of more than {MAX_EXTENDS} files")
     seen.add(key)
     return merge(read_merged(parent_path, seen), raw)
 

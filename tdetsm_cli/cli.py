@@ -25,6 +25,7 @@ from click.shell_completion import CompletionItem
 from . import params
 from .catalog import ERD_ARMS, known_robots, list_scenarios, scenario_names
 from .errors import SimulationDiverged, UserInputError
+from .paths import printable
 
 if TYPE_CHECKING:
     from .report import Console, busy
@@ -370,9 +371,18 @@ def run(scenario, controller, out, as_json, **opts):
     show_default=True,
     help="local, dask-local (a LocalCluster of --workers processes) or dask://HOST:PORT.",
 )
+@click.option(
+    "--worker-timeout",
+    type=float,
+    default=60.0,
+    show_default=True,
+    metavar="SECONDS",
+    help="On Dask: stop (exit status 1) when no worker has been connected for this long; "
+    "the rows written stay and a rerun resumes (inf: wait forever).",
+)
 @WORKERS
 @JSON
-def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
+def batch_cmd(file, out, dry_run, fresh, resume, executor, worker_timeout, workers, as_json):
     """Run a batch file: scenarios x controllers x parameter grid x seeds.
 
     Each finished run is appended at once to OUT/results.csv; run the same file again to go on
@@ -387,6 +397,7 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
     if fresh and resume:
         raise UserInputError("--fresh and --resume: give one of them")
     executor = executors.parse_executor(executor)
+    executors.parse_worker_timeout(worker_timeout)
     b = load_batch(file)
     if note := b.seed_note():
         _warn(note)
@@ -407,30 +418,48 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, workers, as_json):
         report.print_run_list(b, _console())
         return
     folder = Path(out) if out else Path(file).with_name(Path(file).stem + "-results")
+    # every check before the first byte is written: the folder (read: its batch, its rows,
+    # its lock), then the executor's connection; only then the lock is taken and writing begins
     results = Results(folder, b, fresh=fresh)
-    pending = [r for r in b.runs if r.run_id not in results.done]
     console = _console(stderr=True)
     quiet = as_json or not (console.is_terminal and sys.stdout.isatty())
     failed = 0
-    by_id = {r.run_id: r for r in pending}
-    work = [(r, b.scenarios[r.run_id]) for r in pending]
-    with report.batch_progress(console, len(b.runs), len(b.runs) - len(pending), quiet) as advance:
-        for chunk in executors.execute(work, executor, workers, keep_results=b.save_series):
-            for rec, result in chunk:
-                results.append(rec)
-                failed += rec["status"] != "finished"
-                if result is not None:  # save_series: the run's folder under runs/
-                    run = by_id[rec["run_id"]]
-                    saved.save_run(
-                        folder / "runs" / run.run_id, b.scenarios[run.run_id], result, run
-                    )
-            advance(len(chunk))
+    with executors.Executor(executor, workers, worker_timeout) as ex, results:
+        if results.removed:
+            lines = ", ".join(str(line) for line, _ in results.removed)
+            _warn(
+                f"{results.path}: removed {len(results.removed)} torn row(s) (line {lines}: "
+                f"{results.removed[0][1]}); their runs are done again"
+            )
+        pending = [r for r in b.runs if r.run_id not in results.done]
+        by_id = {r.run_id: r for r in pending}
+        work = [(r, b.scenarios[r.run_id]) for r in pending]
+        total, before = len(b.runs), len(b.runs) - len(pending)
+        try:
+            with report.batch_progress(console, total, before, quiet) as advance:
+                for chunk in ex.run(work, keep_results=b.save_series):
+                    for rec, result in chunk:
+                        results.append(rec)
+                        failed += rec["status"] != "finished"
+                        if result is not None:  # save_series: the run's folder under runs/
+                            run = by_id[rec["run_id"]]
+                            saved.save_run(
+                                folder / "runs" / run.run_id, b.scenarios[run.run_id], result, run
+                            )
+                    advance(len(chunk))
+        except executors.WorkersLost as exc:
+            click.echo(
+                f"tdetsm: {exc}; {len(results.done)} of {total} runs are in {results.path}: "
+                "run the batch again to go on",
+                err=True,
+            )
+            sys.exit(1)
     rep = summary.summarize(folder)
-    rep.update(ran=len(pending), skipped=len(b.runs) - len(pending), failed_now=failed)
+    rep.update(ran=len(pending), skipped=before, failed_now=failed)
     _emit(rep, as_json, report.print_summary)
     if not as_json:
         click.echo(
-            f"{len(pending)} runs done now, {len(b.runs) - len(pending)} already in "
+            f"{len(pending)} runs done now, {before} already in "
             f"{folder / 'results.csv'}; {failed} failed"
         )
 
@@ -612,8 +641,13 @@ def tune_cmd(target, robot, wn, zeta, write_file, workers, as_json):
         )
     if write_file:  # whole or not at all: an existing file is replaced only by a complete one
         tmp = Path(write_file).with_name(Path(write_file).name + ".tmp")
-        tmp.write_text(tuning.scenario_text(rep))
-        os.replace(tmp, write_file)
+        try:
+            tmp.write_text(tuning.scenario_text(rep))
+            os.replace(tmp, write_file)
+        except OSError as exc:  # a full disk says no file name: this one
+            raise OSError(exc.errno, exc.strerror, write_file) from exc
+        finally:
+            tmp.unlink(missing_ok=True)
         rep["written"] = write_file
     _emit(rep, as_json, report.print_tune)
     if not as_json:
@@ -843,14 +877,15 @@ def main(argv: list[str] | None = None) -> None:
     except click.ClickException as exc:
         click.echo(f"tdetsm: error: {_one_line(exc.format_message())}", err=True)
         sys.exit(exc.exit_code)
-    except UserInputError as exc:
-        click.echo(f"tdetsm: error: {exc}", err=True)
+    except UserInputError as exc:  # one line, whatever characters the input had
+        click.echo(f"tdetsm: error: {printable(str(exc))}", err=True)
         sys.exit(2)
     except SimulationDiverged as exc:
-        click.echo(f"tdetsm: {exc}", err=True)
+        click.echo(f"tdetsm: {printable(str(exc))}", err=True)
         sys.exit(1)
     except OSError as exc:  # a file that cannot be read or written: its name and the reason
-        click.echo(f"tdetsm: error: {exc.filename or ''}: {exc.strerror or exc}", err=True)
+        where = f"{exc.filename}: " if exc.filename else ""
+        click.echo(f"tdetsm: error: {where}{exc.strerror or exc}", err=True)
         sys.exit(2)
     except KeyboardInterrupt:
         click.echo("tdetsm: interrupted", err=True)

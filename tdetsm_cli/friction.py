@@ -73,6 +73,24 @@ class JointFriction:
 
 
 ACTIVE_SET_MAX_ITER = 50
+# The most joints an arm with dry friction may have: the exact stick/slip solve's last resort
+# (after the active set cycles) tries every assignment of modes to the joints, 3^n of them,
+# each a solve of n equations.  At 12 joints that is 5.3e5 solves, seconds, once in a rare
+# step; at 20 it would be 3.5e9.  12 is also the compiled core's MAXJ.
+MAX_DRY_JOINTS = 12
+
+
+def too_many_dry_joints(friction: JointFriction) -> str | None:
+    """Why the exact friction solve cannot take this arm, or None: dry friction (F_c or
+    F_s > 0 on some joint) on more than MAX_DRY_JOINTS joints."""
+    n = len(friction.coulomb)
+    if n <= MAX_DRY_JOINTS or not np.any((friction.coulomb > 0.0) | (friction.static > 0.0)):
+        return None
+    return (
+        f"{n} joints with dry friction; the exact stick/slip solve takes at most "
+        f"{MAX_DRY_JOINTS} (its last resort tries all 3^n modes): set friction.coulomb and "
+        "friction.static to 0, or lock joints (robot.lock)"
+    )
 
 
 class FrictionSolveError(RuntimeError):

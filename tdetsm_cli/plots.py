@@ -509,6 +509,8 @@ def save(fig, path: str | Path, option: str = "--output") -> Path:
     try:
         fig.savefig(tmp, dpi=130, format=path.suffix.lower()[1:])
         os.replace(tmp, path)
+    except OSError as exc:  # a full disk says no file name: this one
+        raise OSError(exc.errno, exc.strerror, str(path)) from exc
     finally:
         tmp.unlink(missing_ok=True)
         plt.close(fig)

@@ -146,6 +146,9 @@ def _parse_xml(path: Path) -> ElementTree.Element:
     """The URDF's XML, parsed strictly: yourdfpy would recover from broken XML, and Pinocchio
     print to stderr."""
     try:
+        size = path.stat().st_size
+        if size > MAX_URDF_BYTES:
+            raise RobotError(f"{path}: {size:,} bytes; a URDF may have at most {MAX_URDF_BYTES:,}")
         root = ElementTree.parse(path).getroot()
     except ElementTree.ParseError as exc:
         raise RobotError(f"{path}: not valid XML ({exc})") from None
@@ -153,6 +156,12 @@ def _parse_xml(path: Path) -> ElementTree.Element:
         raise RobotError(f"{path}: cannot be read ({exc.strerror})") from None
     if root is None:
         raise RobotError(f"{path}: not valid XML (no root element)")
+    stack = [(root, 1)]  # the depth, walked without recursion (tostring and yourdfpy recurse)
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_URDF_DEPTH:
+            raise RobotError(f"{path}: XML nested deeper than {MAX_URDF_DEPTH} elements")
+        stack.extend((child, depth + 1) for child in node)
     return root
 
 
@@ -190,6 +199,8 @@ def describe(robot: Robot) -> dict:
     }
 
 
+MAX_URDF_BYTES = 64 * 2**20  # example-robot-data's largest arms are under 1 MB
+MAX_URDF_DEPTH = 64  # a URDF is flat: robot > link > inertial > inertia is 4 deep
 INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
 

@@ -29,13 +29,14 @@ from typing import Any
 
 import numpy as np
 
-from .catalog import list_scenarios, merge, read_merged, read_toml, resolve_scenario, scenario_names  # noqa: F401 (the API offers them here too)
+from . import paths
+from .catalog import list_scenarios, merge, resolve_scenario, scenario_names  # noqa: F401 (the API offers them here too)
 from .controllers import CONTROLLERS, Gains
 from .disturbance import Constant, Disturbance, Sine, Spring
 from .errors import RobotError, ScenarioError, UserInputError
 from .eventplant import StepError, choose_step
-from .friction import JointFriction
-from .paths import data_dir
+from .friction import JointFriction, too_many_dry_joints
+from .paths import data_dir, show_path
 from .robots import Robot, load_robot, with_armature, with_payload
 from .sensors import Encoder, encoder_resolution
 from .trajectories import (
@@ -60,6 +61,23 @@ UNIT_LABELS = {
     "um": "1e-6 m",
 }
 UNITS.update(LENGTH_UNITS)
+
+# The size of one run, checked on load before anything is sampled, planned or allocated.
+# A run logs ~16 float64 arrays of (control periods, joints): states, references, torques, TDE
+# terms, noise, errors.  Measured: 185 B of peak memory per sample (a control period of a
+# joint) on sim-two over 500 s; counted as 192 B.
+LOG_BYTES_PER_SAMPLE = 192
+# At most 10 million samples (control periods x joints) per run: 1.8 GiB of logs, under the
+# ~2 GB one run may take (a batch runs one per worker).  The most of the shipped runs, `track`
+# on kinova (60 s at 1 ms, 6 joints), is 358 194: 28 times fewer; sim-two may run 5 000 s.
+MAX_SAMPLES = 10_000_000
+# At most 100 million plant steps x joints per run: a plant step of a 2-joint arm takes ~3 us,
+# so minutes, not days.  The most of the shipped runs, `track` on so100 (36 s, 12 "auto" RK4
+# steps per period, 6 joints), is 2.6 million: 38 times fewer.
+MAX_PLANT_STEPS = 100_000_000
+# kind = "lu": DOP853 at 1e-12 integrates time_scale x duration units of the Lu system, with
+# a dense output kept whole: ~25 ms and ~3 MB per unit.  At most 100 (scara-chaotic needs 2).
+MAX_LU_SPAN = 100.0
 
 
 @dataclass(frozen=True)
@@ -120,7 +138,55 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------------------------
-# Finding and reading the files: catalog.py (numpy-free, for `tdetsm list`); overrides here
+# Finding the files: catalog.py (numpy-free, for `tdetsm list`).  Reading them: here, through
+# paths.read_toml (size, encoding and nesting checked before tomllib), and the overrides
+
+# The extends chain (paths.MAX_EXTENDS files) is followed in a loop, not recursively, and a
+# file met twice is a loop.
+MAX_EXTENDS = paths.MAX_EXTENDS
+
+
+def read_toml(path: Path) -> dict:
+    """A scenario file's tables; ScenarioError naming the file if it cannot be read."""
+    return paths.read_toml(path, ScenarioError, "scenario file")
+
+
+def read_merged(path: Path, seen: set) -> dict:
+    """The file's tables over those of the scenario it ``extends`` (and so on up, at most
+    MAX_EXTENDS files); ``seen`` holds the files already in the chain (resolved)."""
+    chain = []  # the file, its parent, its parent's parent, ...
+    current = path
+    while True:
+        raw = read_toml(current)
+        parent = raw.pop("extends", None)
+        chain.append(raw)
+        if parent is None:
+            break
+        where = show_path(current)
+        if not isinstance(parent, str):
+            raise ScenarioError(
+                f"{where}: extends: must be a scenario name or path, got {_show(parent)}"
+            )
+        try:
+            parent_path = resolve_scenario(
+                parent if not parent.endswith(".toml") else current.parent / parent
+            )
+        except ScenarioError as exc:
+            raise ScenarioError(f"{where}: extends: {exc}") from None
+        key = parent_path.resolve()
+        if key in seen:
+            raise ScenarioError(f"{where}: extends: {parent!r} extends itself in a loop")
+        if len(chain) >= MAX_EXTENDS:
+            raise ScenarioError(
+                f"{show_path(path)}: extends: a chain of more than {MAX_EXTENDS} files "
+                f"(at {where}); a scenario extends at most {MAX_EXTENDS - 1} others"
+            )
+        seen.add(key)
+        current = parent_path
+    merged = chain.pop()
+    while chain:
+        merged = merge(merged, chain.pop())
+    return merged
 
 
 def _apply_overrides(raw: dict, overrides: dict[str, Any]) -> dict:
@@ -131,7 +197,7 @@ def _apply_overrides(raw: dict, overrides: dict[str, Any]) -> dict:
         for k in keys[:-1]:
             table = table.setdefault(k, {})
             if not isinstance(table, dict):
-                raise ScenarioError(f"override {dotted}: {k} is not a table")
+                raise ScenarioError(paths.printable(f"override {dotted}: {k} is not a table"))
         table[keys[-1]] = value
     return raw
 
@@ -148,17 +214,18 @@ class _Table:
 
     def __init__(self, file: Path, where: str, table: Any, origin: dict[str, str], n: int = 0):
         if not isinstance(table, dict):
-            raise ScenarioError(f"{file}: {where}: must be a table, got {_show(table)}")
+            raise ScenarioError(f"{show_path(file)}: {where}: must be a table, got {_show(table)}")
         self.file, self.where, self.table, self.origin, self.n = file, where, table, origin, n
         self.used: set[str] = set()
 
     def loc(self, key: str) -> str:
         dotted = f"{self.where}.{key}" if self.where else key
         src = self.origin.get(dotted)
+        dotted = paths.printable(str(dotted))  # a key may hold a newline: one line still
         return f"{dotted} (from {src})" if src else dotted
 
     def fail(self, key: str, msg: str) -> ScenarioError:
-        return ScenarioError(f"{self.file}: {self.loc(key)}: {msg}")
+        return ScenarioError(f"{show_path(self.file)}: {self.loc(key)}: {paths.printable(msg)}")
 
     def has(self, key: str) -> bool:
         return key in self.table
@@ -294,6 +361,11 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     """The tables read in order, each by its reader (a later table may need an earlier one's
     values: the control period, the arm, the trajectory's end)."""
     file = _label(path)
+    # the file was checked when read; the overrides and a saved run's tables (JSON, whose
+    # integers have no bound) are checked here: depth, and integers within 64 bits
+    problem = paths.check_tree(raw, paths.MAX_NESTING)
+    if problem:
+        raise ScenarioError(f"{show_path(file)}: {problem}")
     top = _Table(file, "", raw, origin)
     name = top.string("name", path.stem)
     description = top.string("description", "")
@@ -312,9 +384,10 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     encoder = _read_sensor(table("sensor", n, {}))
     torque_limit = _read_actuator(table("actuator", n, {}), robot)
     reference, traj_end = _read_trajectory(table("trajectory", n), arm, period)
-    hold = _read_startup(table("startup", default={}), period)
-    duration, seed = _read_run(table("run", default={}), period, traj_end)
-    trajectory = reference(duration)
+    hold = _read_startup(table("startup", default={}), period, n)
+    rt = table("run", default={})
+    duration, seed = _read_run(rt, period, traj_end, hold, n)
+    trajectory = reference(duration)  # the samples are counted: now it may be sampled
     _check_joint_limits(
         file,
         robot,
@@ -332,6 +405,14 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         plant_step = _rk4_step(pt, step, period, robot, friction, trajectory, duration)
     else:
         plant_step = float(step)  # a number of seconds: "auto" is refused for moreau
+    _check_plant_steps(
+        pt,
+        rt,
+        pt.has("step"),
+        int(round((hold + duration) / period)),
+        int(round(period / plant_step)),
+        n,
+    )
 
     return Scenario(
         name=name,
@@ -380,16 +461,19 @@ def _read_robot(rt: _Table, path: Path) -> _Arm:
     urdf = rt.string("urdf")
     gravity = rt.number("gravity", 9.81, lo=0.0)
     urdf_ref: str | Path = urdf
-    if urdf.endswith(".urdf"):
-        urdf_ref = (path.parent / urdf) if not Path(urdf).is_absolute() else Path(urdf)
+    if urdf.endswith(".urdf"):  # a path: from the file's folder, or from here if given here
+        given_here = "robot.urdf" in rt.origin  # on the command line (--robot)
+        base = Path() if given_here else path.parent
+        urdf_ref = (base / urdf) if not Path(urdf).is_absolute() else Path(urdf)
     lock = rt.get("lock", [])
     if not (isinstance(lock, list) and all(isinstance(j, str) for j in lock)):
         raise rt.fail("lock", f"must be a list of joint names, got {_show(lock)}")
     try:
         robot = load_robot(urdf_ref, gravity=gravity, lock=lock)
     except RobotError as exc:
+        key = "lock" if "lock:" in str(exc) else "urdf"
         raise ScenarioError(
-            f"{rt.file}: robot.{'lock' if 'lock:' in str(exc) else 'urdf'}: {exc}"
+            f"{show_path(rt.file)}: robot.{key}: {paths.printable(str(exc))}"
         ) from None
     rt.n = robot.n
     armature = rt.vector("armature", 0.0, lo=0.0)
@@ -475,6 +559,12 @@ def _read_plant(pt: _Table, period: float) -> tuple[str, float | str]:
     if step != "auto":
         step = pt.number("step", lo=0.0, lo_open=True)
         ratio = period / step
+        if not ratio <= MAX_PLANT_STEPS:  # one period alone past the cap (or past a float)
+            raise pt.fail(
+                "step",
+                f"{step:g} s is {ratio:.3g} plant steps per control period ({period:g} s); "
+                f"at most {MAX_PLANT_STEPS:,} plant steps x joints per run",
+            )
         if step > period or abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise pt.fail("step", f"must divide control.period = {period:g} s, got {step:g} s")
     pt.done()
@@ -496,6 +586,8 @@ def _read_friction(ft: _Table, robot: Robot) -> JointFriction:
         stribeck_velocity=ft.vector("stribeck_velocity", 0.01, lo=0.0, lo_open=True),
     )
     ft.done()
+    if why := too_many_dry_joints(friction):  # refused here, not after a run of 3^n solves
+        raise ft.fail("coulomb", f"{robot.name}: {why}")
     return friction
 
 
@@ -611,6 +703,13 @@ def _lu(tt: _Table, n: int) -> Callable[[float], LuChaotic]:
         )
 
     def build(duration: float) -> LuChaotic:
+        span = time_scale * duration  # what DOP853 integrates, in the system's time units
+        if not span <= MAX_LU_SPAN:
+            raise tt.fail(
+                "time_scale",
+                f"{time_scale:g} x run.duration {duration:g} s = {span:.3g} time units of the "
+                f"Lu system to integrate; at most {MAX_LU_SPAN:g}",
+            )
         return LuChaotic(
             a=a,
             b=b,
@@ -627,21 +726,29 @@ def _lu(tt: _Table, n: int) -> Callable[[float], LuChaotic]:
     return build
 
 
-def _read_startup(sut: _Table, period: float) -> float:
+def _read_startup(sut: _Table, period: float, n: int) -> float:
     """The start-up hold before t = 0, s."""
     hold = sut.number("hold", 0.0, lo=0.0)
     sut.done()
+    _check_samples(sut, "hold", hold, period, n, f"{hold:.12g} s")
     _check_multiple(sut, "hold", hold, period)
     return hold
 
 
-def _read_run(run: _Table, period: float, traj_end: float) -> tuple[float, int]:
-    """The duration (by default the trajectory's end, where it has one), s, and the seed."""
+def _read_run(
+    run: _Table, period: float, traj_end: float, hold: float, n: int
+) -> tuple[float, int]:
+    """The duration (by default the trajectory's end, where it has one), s, and the seed;
+    the run's samples counted (MAX_SAMPLES) before anything is made of its time grid."""
     duration = run.number(
         "duration", traj_end if math.isfinite(traj_end) else _MISSING, lo=0.0, lo_open=True
     )
     seed = run.integer("seed", 1, lo=0)
     run.done()
+    what = f"{duration:.12g} s" + (f" after startup.hold = {hold:.12g} s" if hold > 0 else "")
+    if not run.has("duration"):
+        what += " (the trajectory's end)"
+    _check_samples(run, "duration", hold + duration, period, n, what)
     _check_multiple(run, "duration", duration, period)
     return duration, seed
 
@@ -774,8 +881,19 @@ def _check_joint_limits(
     options: dict[str, str],
 ) -> None:
     """Refuse a trajectory that leaves the URDF's joint limits at any control instant; name
-    the command-line options that shaped it, if any."""
-    t = -hold + period * np.arange(int(round((hold + duration) / period)) + 1)
+    the command-line options that shaped it, if any.  The instants are sampled in blocks of
+    _LIMIT_BLOCK (the run's samples are counted before: MAX_SAMPLES), so that the check
+    takes a few MB whatever the run's length."""
+    count = int(round((hold + duration) / period)) + 1
+    for start in range(0, count, _LIMIT_BLOCK):
+        k = np.arange(start, min(start + _LIMIT_BLOCK, count))
+        _check_block(file, robot, trajectory, -hold + period * k, options)
+
+
+_LIMIT_BLOCK = 1 << 16  # control instants sampled at once by _check_joint_limits
+
+
+def _check_block(file, robot: Robot, trajectory, t: np.ndarray, options: dict[str, str]) -> None:
     q = trajectory.sample(t)[0]
     if not np.all(np.isfinite(q)):
         raise ScenarioError(f"{file}: trajectory: not finite (out of the arm's reach?)")
@@ -790,6 +908,64 @@ def _check_joint_limits(
             f"{robot.upper[j]:.4g}] rad from the URDF)"
             + (f" with {', '.join(sorted(set(options.values())))}" if options else "")
         )
+
+
+def _size(nbytes: float) -> str:
+    """Bytes for people: 7.3 TiB."""
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if nbytes < 1024.0:
+            return f"{nbytes:.3g} {unit}"
+        nbytes /= 1024.0
+    return f"{nbytes:.3g} EiB"
+
+
+def _joints(n: int) -> str:
+    return f"{n} joint{'s' if n != 1 else ''}"
+
+
+def _samples_cap() -> str:
+    return (
+        f"at most {MAX_SAMPLES:,} samples (control periods x joints, "
+        f"{_size(MAX_SAMPLES * LOG_BYTES_PER_SAMPLE)} of logs) per run"
+    )
+
+
+def _check_samples(t: _Table, key: str, seconds: float, period: float, n: int, what: str) -> None:
+    """Refuse ``seconds`` of control periods on ``n`` joints past MAX_SAMPLES, naming ``key``
+    (``what`` says what the seconds are), before any array of the time grid is made."""
+    periods = seconds / period
+    samples = periods * max(n, 1)
+    if math.isfinite(samples) and samples <= MAX_SAMPLES:
+        return
+    if not math.isfinite(samples):
+        raise t.fail(
+            key,
+            f"{what}: more control periods (control.period = {period:g} s) than can be "
+            f"counted; {_samples_cap()}",
+        )
+    count = f"{round(periods):,}" if periods < 1e15 else f"{periods:.3g}"
+    raise t.fail(
+        key,
+        f"{what}: {count} control periods (control.period = {period:g} s) x {_joints(n)} "
+        f"would take {_size(samples * LOG_BYTES_PER_SAMPLE)} of logs; {_samples_cap()}",
+    )
+
+
+def _check_plant_steps(
+    pt: _Table, rt: _Table, step_given: bool, periods: int, per_period: int, n: int
+) -> None:
+    """Refuse a run of more than MAX_PLANT_STEPS plant steps x joints: named as plant.step
+    where it was given, else as run.duration (the "auto" step is what the plant needs)."""
+    total = periods * per_period * n
+    if total <= MAX_PLANT_STEPS:
+        return
+    t, key = (pt, "step") if step_given else (rt, "duration")
+    raise t.fail(
+        key,
+        f"{per_period:,} plant steps per control period x {periods:,} periods x "
+        f"{_joints(n)} = {total:.3g} plant steps x joints; at most {MAX_PLANT_STEPS:,} per run "
+        "(a longer plant.step, or a shorter run.duration)",
+    )
 
 
 def _check_multiple(t: _Table, key: str, value: float, period: float) -> None:
@@ -841,6 +1017,12 @@ def _moves(tt: _Table, robot: Robot, period: float) -> tuple[QuinticSegments, fl
     accel = tt.number("accel", 0.3, lo=0.0, lo_open=True, hi=1.0)
     seed = tt.integer("seed", 1, lo=0)
     shortest = tt.number("shortest", 0.5, lo=0.0, lo_open=True)
+    # each move lasts at least max(shortest, one period) and its rest: count the samples
+    # before planning (the planner takes a mass matrix per move)
+    least = moves * (max(shortest, period) + rest)
+    _check_samples(
+        tt, "moves", least, period, robot.n, f"{moves:,} moves take at least {least:g} s"
+    )
     trajectory = plan_moves(
         robot,
         period,

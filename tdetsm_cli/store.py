@@ -2,9 +2,20 @@
 
 Each row is written whole, flushed and synced to disk as soon as its run finishes, so a crash
 or a kill at any moment leaves every finished row intact.  A row cut short by a kill (no
-final newline) is dropped when the file is opened again, and its run is done again.
-``DIR/batch.json`` records which batch the folder belongs to: opening it for another batch
-is refused, so that one folder never mixes two studies.
+final newline) is dropped when the file is opened again, and its run is done again; so is a
+row that ends in a newline but is not whole (too few fields, a value that does not parse)
+and a second row of a run.  ``DIR/batch.json`` records which batch the folder belongs to:
+opening it for another batch is refused, so that one folder never mixes two studies.
+
+One writer per folder: a batch holds ``DIR/batch.lock`` (``fcntl.flock``, with its pid in the
+file) while it writes; a second ``tdetsm batch`` on the folder is refused, naming the pid.
+The kernel releases the lock of a process that dies, so the lock of a killed batch is no
+obstacle: the next batch takes it over.
+
+Readers (``read_results``, ``read_meta``) check every field before they return: the file is
+UTF-8 and at most ``MAX_RESULTS_BYTES``, the header is a results header, every row has every
+field and each value parses (status, unit, numbers); an error names the file, the line and
+the column.  Nothing is read into a folder that does not pass.
 
 Columns: run_id, scenario, controller, seed, the batch's parameters (lists as JSON), status
 (``finished`` or ``failed``), reason (why a run failed), report_unit (the scenario's unit,
@@ -15,16 +26,33 @@ rad for joint errors, m for end-effector errors), per joint ``tau_rms_J_Nm`` and
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
+import math
 import os
+import re
+import stat
+import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from .batchfile import Batch, Run
 from .errors import SimulationDiverged, UserInputError
+from .scenarios import LENGTH_UNITS, UNITS
 
 RESULTS = "results.csv"
+META = "batch.json"
+LOCK = "batch.lock"
+MAX_RESULTS_BYTES = 256 * 2**20  # a results file, read whole (about 500 000 rows)
+MAX_META_BYTES = 2**20  # batch.json (a few lines)
+
+FIRST = ("run_id", "scenario", "controller", "seed")
+MIDDLE = ("status", "reason", "report_unit")
+LAST = "wall_s"
+STATUSES = ("finished", "failed")
+_METRIC = re.compile(r"(rms|max)_(.+)_(rad|m)|tau_rms_(.+)_Nm|saturated_(.+)")
 
 
 def _unit(space: str) -> str:
@@ -42,18 +70,7 @@ def _metric_columns(batch: Batch) -> list[str]:
 
 
 def header(batch: Batch) -> list[str]:
-    return [
-        "run_id",
-        "scenario",
-        "controller",
-        "seed",
-        *batch.params,
-        "status",
-        "reason",
-        "report_unit",
-        *_metric_columns(batch),
-        "wall_s",
-    ]
+    return [*FIRST, *batch.params, *MIDDLE, *_metric_columns(batch), LAST]
 
 
 def _value(v) -> str:
@@ -94,59 +111,438 @@ def row(run: Run, sc, outcome, wall: float) -> dict:
     return out
 
 
+# -- reading, checked ------------------------------------------------------------------------
+
+
+def read_text(path: Path, limit: int) -> str:
+    """A file's text: at most ``limit`` bytes (checked before it is read) of UTF-8."""
+    return decode(path, read_bytes(path, limit))
+
+
+def read_bytes(path: Path, limit: int) -> bytes:
+    """A regular file's bytes, at most ``limit`` (checked before it is read)."""
+    try:
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):  # a FIFO or a device would block or never end
+            raise UserInputError(f"{path}: not a regular file")
+        if st.st_size > limit:
+            raise UserInputError(
+                f"{path}: {st.st_size} bytes, more than the {limit} bytes such a file may have"
+            )
+        with open(path, "rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise UserInputError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > limit:
+        raise UserInputError(f"{path}: more than the {limit} bytes such a file may have")
+    return data
+
+
+def decode(path: Path, data: bytes) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise UserInputError(
+            f"{path}: not UTF-8 text (byte {exc.start}, line {line}: {data[exc.start]:#04x})"
+        ) from None
+
+
+def check_header(path: Path, head: list[str] | None) -> list[str]:
+    """A results header's batch parameter columns; refuses a header that is not one."""
+    if not head or head[0] != "run_id":
+        raise UserInputError(f"{path}: not a tdetsm results file (no run_id column)")
+    seen: set[str] = set()
+    for c in head:
+        if c in seen:
+            raise UserInputError(f"{path}: column {c!r} appears twice in the header")
+        seen.add(c)
+    for c in (*FIRST, *MIDDLE, LAST):
+        if c not in seen:
+            raise UserInputError(f"{path}: no column {c!r} in the header")
+    if head[: len(FIRST)] != list(FIRST):
+        raise UserInputError(f"{path}: the header must begin with {', '.join(FIRST)}")
+    start = head.index(MIDDLE[0])
+    if head[start : start + len(MIDDLE)] != list(MIDDLE) or head[-1] != LAST:
+        raise UserInputError(
+            f"{path}: the header's columns are out of order ({', '.join(MIDDLE)} after the "
+            f"parameters, {LAST} last)"
+        )
+    metrics = head[start + len(MIDDLE) : -1]
+    for c in metrics:
+        if not _METRIC.fullmatch(c):
+            raise UserInputError(
+                f"{path}: column {c!r} is not a results column (rms_C_U, max_C_U, "
+                "tau_rms_J_Nm, saturated_J)"
+            )
+        partner = _partner(c)
+        if partner not in seen:
+            raise UserInputError(f"{path}: column {c!r} without its partner {partner!r}")
+    return head[len(FIRST) : start]
+
+
+def _partner(column: str) -> str:
+    """rms_C_U and max_C_U go together, as do tau_rms_J_Nm and saturated_J."""
+    if column.startswith("tau_rms_"):
+        return "saturated_" + column[len("tau_rms_") : -len("_Nm")]
+    if column.startswith("saturated_"):
+        return "tau_rms_" + column[len("saturated_") :] + "_Nm"
+    kind, rest = column.split("_", 1)
+    return ("max_" if kind == "rms" else "rms_") + rest
+
+
+def _number(text: str, whole: bool = False) -> bool:
+    if whole:
+        return text.isascii() and text.isdigit()
+    try:
+        x = float(text)
+    except ValueError:
+        return False
+    return math.isfinite(x) and x >= 0.0
+
+
+def check_row(head: list[str], values: list[str]) -> str | None:
+    """What is wrong with a results row (None: nothing): the column and the value."""
+    if len(values) != len(head):
+        return f"{len(values)} fields where the header has {len(head)}"
+    rec = dict(zip(head, values, strict=True))
+    for c in ("run_id", "scenario", "controller"):
+        if not rec[c]:
+            return f"{c} is empty"
+    if not _number(rec["seed"], whole=True):
+        return f"seed {rec['seed']!r} is not a whole number >= 0"
+    status, unit = rec["status"], rec["report_unit"]
+    if status not in STATUSES:
+        return f"status {status!r} is not one of {', '.join(STATUSES)}"
+    if (status == "finished" or unit) and unit not in UNITS:
+        return f"report_unit {unit!r} is not one of {', '.join(UNITS)}"
+    si = "m" if unit in LENGTH_UNITS else "rad"
+    errors = 0
+    for c in head[head.index(MIDDLE[0]) + len(MIDDLE) : -1]:  # the metrics (check_header)
+        v = rec[c]
+        if v == "":
+            continue
+        whole = c.startswith("saturated_")
+        if not _number(v, whole=whole):
+            return f"{c} {v!r} is not {'a whole number' if whole else 'a number'} >= 0"
+        m = _METRIC.fullmatch(c)
+        if m and m.group(1):
+            if unit and m.group(3) != si:
+                return f"{c} holds a value, but the row's unit {unit} is not one in {m.group(3)}"
+            errors += m.group(1) == "rms"
+    if status == "finished" and not errors:
+        return "a finished run with no rms_ value"
+    if not _number(rec[LAST]):
+        return f"{LAST} {rec[LAST]!r} is not a number >= 0"
+    return None
+
+
+def _lines(text: str) -> Iterator[str]:
+    start = 0
+    while start < len(text):
+        end = text.find("\n", start)
+        end = len(text) if end < 0 else end + 1
+        yield text[start:end]
+        start = end
+
+
+def records(text: str) -> Iterator[tuple[int, str, list[str] | None, str]]:
+    """The CSV records of ``text``: (first line number, raw text, fields or None when the
+    record does not parse, why not)."""
+    lines = list(_lines(text))
+    reader = csv.reader(iter(lines))
+    done = 0
+    while done < len(lines):
+        try:
+            values: list[str] | None = next(reader)
+            why = ""
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            values, why = None, f"not CSV ({exc})"
+        end = max(reader.line_num, done + 1)
+        yield done + 1, "".join(lines[done:end]), values, why
+        done = end
+
+
+def read_meta(folder: Path) -> dict:
+    """``DIR/batch.json``, checked: its batch file, digest and number of runs."""
+    path = folder / META
+    text = read_text(path, MAX_META_BYTES)
+    try:
+        meta = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise UserInputError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise UserInputError(f"{path}: must be a JSON object, not {type(meta).__name__}")
+    for key, kind, what in (
+        ("batch_file", str, "text"),
+        ("digest", str, "text"),
+        ("runs", int, "a whole number >= 0"),
+    ):
+        if key not in meta:
+            raise UserInputError(f"{path}: no {key!r}")
+        v = meta[key]
+        if not isinstance(v, kind) or isinstance(v, bool) or (isinstance(v, int) and v < 0):
+            raise UserInputError(f"{path}: {key} must be {what}, got {json.dumps(v)[:60]}")
+    cols = meta.get("columns")  # the header of its results.csv (older folders lack it)
+    if cols is not None and not (
+        isinstance(cols, list) and cols and all(isinstance(c, str) for c in cols)
+    ):
+        raise UserInputError(f"{path}: columns must be a list of column names")
+    return meta
+
+
+def read_results(folder: str | Path) -> tuple[list[str], list[dict]]:
+    """The header and rows of a results file (a folder, or the CSV itself), every field
+    checked (and the folder's batch.json, when there is one).  A last row without its newline
+    (being written, or cut by a kill) is left out."""
+    path = Path(folder)
+    if path.is_dir():
+        path = path / RESULTS
+    text = read_text(path, MAX_RESULTS_BYTES)
+    meta = read_meta(path.parent) if (path.parent / META).exists() else None
+    if text and not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    found = records(text)
+    first = next(found, None)
+    head = first[2] if first else None
+    check_header(path, head)
+    assert head is not None
+    if meta is not None and meta.get("columns") not in (None, head):
+        missing = [c for c in meta["columns"] if c not in head]
+        extra = [c for c in head if c not in meta["columns"]]
+        what = (
+            f"no column {missing[0]!r}"
+            if missing
+            else f"column {extra[0]!r} is not its batch's"
+            if extra
+            else "its columns are out of order"
+        )
+        raise UserInputError(f"{path}: {what} (its batch's columns are in {path.parent / META})")
+    rows: list[dict] = []
+    seen: dict[str, int] = {}
+    for line, _raw, values, why in found:
+        problem = why or check_row(head, values or [])
+        if problem:
+            raise UserInputError(
+                f"{path}, line {line}: {problem} (running the batch again drops the row and does "
+                "its run again)"
+            )
+        rec = dict(zip(head, values or [], strict=True))
+        if rec["run_id"] in seen:
+            raise UserInputError(
+                f"{path}, line {line}: run {rec['run_id']} again (line {seen[rec['run_id']]}): "
+                "running the batch again removes the second"
+            )
+        seen[rec["run_id"]] = line
+        rows.append(rec)
+    if meta is not None and len(rows) > meta["runs"]:
+        raise UserInputError(
+            f"{path}: {len(rows)} rows, more than the {meta['runs']} runs of its batch "
+            f"({path.parent / META})"
+        )
+    return head, rows
+
+
+# -- one writer --------------------------------------------------------------------------------
+
+
+def _held(folder: Path, path: Path, fd: int) -> UserInputError:
+    pid = "?"
+    for _ in range(10):  # its holder writes its pid just after it takes the lock
+        text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+        if text.isdigit():
+            pid = text
+            break
+        time.sleep(0.02)
+    return UserInputError(
+        f"--out {folder}: another tdetsm batch (pid {pid}) is writing there ({path}); "
+        "wait for it to end or give another --out"
+    )
+
+
+class Lock:
+    """``DIR/batch.lock``: one writer per results folder (``fcntl.flock``; the kernel frees
+    the lock of a process that dies, so a killed batch leaves no stale lock behind)."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+        self.path = folder / LOCK
+        self.fd: int | None = None
+
+    def _open(self, create: bool) -> int:
+        flags = os.O_RDWR | os.O_NOFOLLOW | os.O_CLOEXEC | (os.O_CREAT if create else 0)
+        try:
+            return os.open(self.path, flags, 0o644)
+        except OSError as exc:
+            raise UserInputError(f"{self.path}: cannot be opened ({exc.strerror or exc})") from None
+
+    def _try(self, fd: int) -> bool:
+        import fcntl
+
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return False
+        except OSError as exc:
+            os.close(fd)
+            raise UserInputError(f"{self.path}: cannot be locked ({exc.strerror})") from None
+        return True
+
+    def check(self) -> None:
+        """Refuse if another process holds the lock (nothing is created or written)."""
+        if not self.path.exists() and not self.path.is_symlink():
+            return
+        fd = self._open(create=False)
+        try:
+            if not self._try(fd):
+                raise _held(self.folder, self.path, fd)
+        finally:
+            os.close(fd)  # a probe's lock ends with its descriptor
+
+    def acquire(self) -> None:
+        for _ in range(10):
+            fd = self._open(create=True)
+            if not self._try(fd):
+                err = _held(self.folder, self.path, fd)
+                os.close(fd)
+                raise err
+            try:  # the file may have been removed by its last holder as we opened it
+                same = self.path.lstat().st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+                self.fd = fd
+                return
+            os.close(fd)
+        raise UserInputError(f"{self.path}: cannot be locked (it keeps changing)")
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        with contextlib.suppress(OSError):
+            self.path.unlink()  # while it is held: no one locks a file about to go
+        os.close(self.fd)
+        self.fd = None
+
+
+# -- the writer --------------------------------------------------------------------------------
+
+
 class Results:
-    """``DIR/results.csv`` opened for appending (resume) or started over (fresh)."""
+    """``DIR/results.csv`` of ``batch``, for appending (resume) or started over (fresh).
+
+    Made, it has read and checked the folder and nothing is written: ``done`` holds the
+    finished rows.  ``open()`` (or ``with``) takes the folder's lock, checks again, then
+    writes batch.json, the header, and removes the torn rows (``removed``)."""
 
     def __init__(self, folder: str | Path, batch: Batch, fresh: bool = False):
         self.folder = Path(folder)
         self.path = self.folder / RESULTS
+        self.batch = batch
+        self.fresh = fresh
         self.columns = header(batch)
-        meta_path = self.folder / "batch.json"
-        meta = {"batch_file": str(batch.file), "digest": batch.digest, "runs": len(batch.runs)}
-        if self.folder.exists() and not self.folder.is_dir():
+        self.meta = {
+            "batch_file": str(batch.file),
+            "digest": batch.digest,
+            "runs": len(batch.runs),
+            "columns": self.columns,
+        }
+        self.lock = Lock(self.folder)
+        self.done: dict[str, dict] = {}
+        self.removed: list[tuple[int, str]] = []  # (line, why) of the rows a resume drops
+        self._keep: str | None = None  # the file as the resume leaves it (None: as it is)
+        self._check()
+        self.lock.check()
+
+    def _check(self) -> None:
+        folder = self.folder
+        if folder.exists() and not folder.is_dir():
             raise UserInputError(f"--out {folder}: exists and is not a folder")
-        if not fresh and meta_path.exists():
+        self.done, self.removed, self._keep = {}, [], None
+        if self.fresh or not folder.is_dir():
+            return
+        if (folder / META).exists():
             try:
-                old = json.loads(meta_path.read_text())
-            except (OSError, ValueError):
-                old = {}
-            if old.get("digest") != batch.digest:
+                old = read_meta(folder)
+            except UserInputError as exc:
+                raise UserInputError(
+                    f"{exc} (--out {folder}: use --fresh to start over or another --out)"
+                ) from None
+            if old["digest"] != self.batch.digest:
                 raise UserInputError(
                     f"--out {folder}: holds the results of another batch "
-                    f"({old.get('batch_file', '?')}): use --fresh to start over (the old "
+                    f"({old['batch_file']}): use --fresh to start over (the old "
                     f"results are kept as {RESULTS}.bak) or another --out"
                 )
-        self.folder.mkdir(parents=True, exist_ok=True)
-        if fresh and self.path.exists():
-            os.replace(self.path, self.folder / (RESULTS + ".bak"))
-        meta_path.write_text(json.dumps(meta, indent=1) + "\n")
-        self.done: dict[str, dict] = {}
         if self.path.exists():
-            self._recover()
-        else:
-            self._write_line(self.columns, mode="w")
+            self._scan()
 
-    def _recover(self) -> None:
-        """Read the finished rows; drop a last row a kill cut short."""
-        data = self.path.read_bytes()
-        if data and not data.endswith(b"\n"):
-            cut = data.rfind(b"\n") + 1
-            with open(self.path, "r+b") as fh:
-                fh.truncate(cut)
-            data = data[:cut]
-        reader = csv.reader(io.StringIO(data.decode()))
-        head = next(reader, None)
-        if head is None:
-            self._write_line(self.columns, mode="w")
-            return
-        if head != self.columns:
-            raise UserInputError(
-                f"{self.path}: its columns are not this batch's: use --fresh or another --out"
-            )
-        for values in reader:
-            if len(values) == len(head):
-                rec = dict(zip(head, values, strict=True))
-                self.done[rec["run_id"]] = rec
+    def _scan(self) -> None:
+        """Read the finished rows; plan the removal of the torn ones."""
+        data = read_bytes(self.path, MAX_RESULTS_BYTES)
+        whole = data[: data.rfind(b"\n") + 1]  # a last row without its newline: cut by a kill
+        try:
+            text = decode(self.path, whole)
+        except UserInputError as exc:
+            raise UserInputError(f"{exc}: use --fresh to start over or another --out") from None
+        kept: list[str] = []
+        head: list[str] | None = None
+        ids = {r.run_id for r in self.batch.runs}
+        for line, raw, values, why in records(text):
+            if head is None:
+                if values != self.columns:
+                    raise UserInputError(
+                        f"{self.path}: its columns are not this batch's: use --fresh or "
+                        "another --out"
+                    )
+                head = values
+                kept.append(raw)
+                continue
+            problem = why or check_row(head, values or [])
+            rec = dict(zip(head, values or [], strict=True)) if not problem else {}
+            if not problem and rec["run_id"] in self.done:
+                problem = f"run {rec['run_id']} again"
+            if not problem and rec["run_id"] not in ids:
+                problem = f"run {rec['run_id']} is not one of this batch's"
+            if problem:
+                self.removed.append((line, problem))
+                continue
+            self.done[rec["run_id"]] = rec
+            kept.append(raw)
+        if len(whole) != len(data) or self.removed:
+            self._keep = "".join(kept)
+
+    def open(self) -> Results:
+        """Take the folder's lock, check it again (another batch may have written since),
+        and write: batch.json, the header of a new file, the file without its torn rows."""
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.lock.acquire()
+        try:
+            self._check()
+            if self.fresh and self.path.exists():
+                os.replace(self.path, self.folder / (RESULTS + ".bak"))
+            _write_atomic(self.folder / META, json.dumps(self.meta, indent=1) + "\n")
+            if self._keep is not None:
+                _write_atomic(self.path, self._keep)
+            if not self.path.exists() or self.path.stat().st_size == 0:
+                self._write_line(self.columns, mode="w")
+        except BaseException:
+            self.lock.release()
+            raise
+        return self
+
+    def close(self) -> None:
+        self.lock.release()
+
+    def __enter__(self) -> Results:
+        return self.open()
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def _write_line(self, values: list[str], mode: str = "a") -> None:
         buf = io.StringIO()
@@ -157,25 +553,22 @@ class Results:
             os.fsync(fh.fileno())
 
     def append(self, rec: dict) -> None:
-        """Write one run's row at once (it is on disk when this returns)."""
+        """Write one run's row at once (it is on disk when this returns); opens the file
+        first (``open``) if it is not."""
+        if self.lock.fd is None:
+            self.open()
         self._write_line([rec.get(c, "") for c in self.columns])
         self.done[rec["run_id"]] = rec
 
 
-def read_results(folder: str | Path) -> tuple[list[str], list[dict]]:
-    """The header and rows of a results file (a folder, or the CSV itself)."""
-    path = Path(folder)
-    if path.is_dir():
-        path = path / RESULTS
+def _write_atomic(path: Path, text: str) -> None:
+    """Write a whole file or leave the old one: a temporary file beside it, synced, renamed."""
+    tmp = path.with_name(f".{path.name}.tmp")
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise UserInputError(f"{path}: cannot be read ({exc.strerror})") from None
-    if text and not text.endswith("\n"):
-        text = text[: text.rfind("\n") + 1]
-    reader = csv.reader(io.StringIO(text))
-    head = next(reader, None)
-    if not head or head[0] != "run_id":
-        raise UserInputError(f"{path}: not a tdetsm results file (no run_id column)")
-    rows = [dict(zip(head, v, strict=True)) for v in reader if len(v) == len(head)]
-    return head, rows
+        with open(tmp, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -22,30 +22,54 @@ from .simulation import simulate
 SWEEP_PARAMS = params.sweep_params()
 
 
+MAX_SWEEP = 1000  # values per sweep: one run each
+
+
 def parse_values(text: str, option: str) -> list[float]:
-    """``"0:1:0.1"`` (start:stop:step, stop included) or ``"0,0.2,0.4"`` -> list of floats."""
+    """``"0:1:0.1"`` (start:stop:step, stop included) or ``"0,0.2,0.4"`` -> list of floats.
+
+    At most MAX_SWEEP values, counted before the list is made: from (STOP - START) / STEP
+    for a range, from the commas for a list."""
+
+    shown = repr(text if len(text) <= 60 else text[:57] + "...")
+
+    def too_many(count: str) -> UserInputError:
+        return UserInputError(f"{option} {shown}: {count} values; at most {MAX_SWEEP} per sweep")
+
     try:
         if ":" in text:
             parts = [float(p) for p in text.split(":")]
             if len(parts) != 3:
                 raise ValueError
             start, stop, step = parts
+            if not all(math.isfinite(p) for p in parts):
+                raise UserInputError(
+                    f"{option} {shown}: START, STOP and STEP of a range must be finite numbers"
+                )
             if not step > 0 or stop < start:
                 raise UserInputError(
-                    f"{option} {text}: a range is START:STOP:STEP with STEP > 0 and STOP >= START"
+                    f"{option} {shown}: a range is START:STOP:STEP with STEP > 0 and STOP >= START"
                 )
-            count = int(math.floor((stop - start) / step + 1e-9)) + 1
+            span = (stop - start) / step  # may overflow to inf (1e308 - -1e308) or be huge
+            if not math.isfinite(span):
+                raise too_many("over 1e308")
+            count = math.floor(span + 1e-9) + 1  # an int however large: nothing allocated
+            if count > MAX_SWEEP:
+                raise too_many(f"{count:,}" if count < 10**15 else f"{float(count):.4g}")
             values = [round(start + k * step, 12) for k in range(count)]
         else:
-            values = [float(p) for p in text.split(",")]
+            parts_text = text.split(",")
+            if len(parts_text) > MAX_SWEEP:
+                raise too_many(f"{len(parts_text):,}")
+            values = [float(p) for p in parts_text]
     except ValueError:
         raise UserInputError(
-            f"{option} {text!r}: not a range START:STOP:STEP or a list of numbers like 0,0.2,0.4"
+            f"{option} {shown}: not a range START:STOP:STEP or a list of numbers like 0,0.2,0.4"
         ) from None
     if not values or not all(math.isfinite(v) for v in values):
-        raise UserInputError(f"{option} {text!r}: needs at least one finite value")
-    if len(values) > 1000:
-        raise UserInputError(f"{option} {text!r}: {len(values)} values; at most 1000 per sweep")
+        raise UserInputError(f"{option} {shown}: needs at least one finite value")
+    if len(values) > MAX_SWEEP:
+        raise too_many(f"{len(values):,}")
     return values
 
 

@@ -4,6 +4,10 @@
 and the parameters ``by`` (default: every batch parameter, so that each group is one point of
 the grid and the statistics run over the seeds), and gives per error column the mean and the
 sample standard deviation of the RMS, in the scenario's report unit.
+
+The folder is read through ``store.read_results``, which checks batch.json and every field of
+results.csv first (one error naming the file, the line and the column), so that a summary,
+and the ``plot`` of a batch built on it, is never made of a damaged row.
 """
 
 from __future__ import annotations

@@ -529,3 +529,29 @@ def test_plot_and_compare_make_no_folder_they_were_not_asked_for(tmp_path):
         assert out.returncode == 2 and "no folder nowhere/deep" in out.stderr, out.stderr
         assert len(out.stderr.strip().splitlines()) == 1 and out.stdout == ""
         assert not (tmp_path / "nowhere").exists()
+
+
+def test_a_full_disk_names_the_file_and_leaves_no_temporary_file(tmp_path, monkeypatch):
+    """ENOSPC comes without a file name: the writer names its file; nothing half-written
+    stays (the figure is drawn to a temporary file that is removed)."""
+    import errno
+
+    from matplotlib.figure import Figure
+
+    def full(self, fname, **kw):
+        with open(fname, "wb") as fh:  # a partial file, as a full disk leaves
+            fh.write(b"\x89PNG partial")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    run = tmp_path / "run"
+    assert (
+        tdetsm("run", "sim-one", "--duration", "0.1", "--out", str(run), cwd=tmp_path).returncode
+        == 0
+    )
+    before = sorted(p.name for p in run.iterdir())
+    monkeypatch.setattr(Figure, "savefig", full)
+    out = tdetsm("plot", str(run), "-o", "fig.png", cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.strip() == "tdetsm: error: fig.png: No space left on device"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no fig.png, no .fig.png.tmp
+    assert sorted(p.name for p in run.iterdir()) == before

@@ -101,6 +101,7 @@ def test_a_user_urdf_with_missing_meshes_loads_and_its_dynamics_tag_is_the_defau
         (LINK.format(m=1.0, i=0.01) + JOINT.format(t="floating"), "is floating"),
         (LINK.format(m=1.0, i=0.01) + JOINT.format(t="fixed"), "no movable joint"),
         ("<link name='l1'/>" + JOINT.format(t="revolute"), "not positive definite"),
+        ("<a>" * 100_000 + "</a>" * 100_000, "nested deeper than 64"),  # was a RecursionError
         *(
             (LINK.format(m=m, i=i) + JOINT.format(t="revolute"), f"link 'l1': <{tag}")
             for m, i, tag in [
@@ -184,3 +185,39 @@ def test_user_urdf_copied_elsewhere_loads_by_path(tmp_path):
     dst.parent.mkdir()
     shutil.copy(src, dst)  # no meshes beside it
     assert load_robot(dst).n == 6
+
+
+TUNED = {"m_bar": 0.01, "k_p": 100.0, "k_d": 20.0, "beta": 0.0, "gamma": 0.5}  # track's "tuned"
+
+
+def _chain(n: int) -> str:
+    links = "".join(
+        f'<link name="l{i}"><inertial><mass value="1"/><origin xyz="0.1 0 0"/>'
+        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+        for i in range(1, n + 1)
+    )
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="{"base" if i == 1 else f"l{i - 1}"}"/>'
+        f'<child link="l{i}"/><origin xyz="0.2 0 0"/><axis xyz="0 0 1"/>'
+        '<limit lower="-1" upper="1" effort="10" velocity="2"/></joint>'
+        for i in range(1, n + 1)
+    )
+    return _urdf(links + joints)
+
+
+@pytest.mark.parametrize("n", [13, 40, 200])
+def test_an_arm_too_long_for_the_exact_friction_solve_is_refused_at_load(tmp_path, n):
+    """The exact stick/slip solve's last resort is 3^n: past 12 joints with dry friction the
+    scenario is refused when it loads, naming the key and what to do (a 200-joint chain once
+    ran for ever); without dry friction it loads."""
+    path = tmp_path / "chain.urdf"
+    path.write_text(_chain(n))
+    gains = {f"control.{k}": v for k, v in TUNED.items()}
+    with pytest.raises(ScenarioError, match=rf"friction.coulomb.*{n} joints with dry friction"):
+        load_scenario("track", {"robot.urdf": str(path), **gains}, {"robot.urdf": "--robot"})
+    if n == 13:
+        frictionless = {"friction.coulomb": 0.0, "friction.static": 0.0}
+        sc = load_scenario(
+            "track", {"robot.urdf": str(path), **gains, **frictionless}, {"robot.urdf": "--robot"}
+        )
+        assert sc.n == 13
