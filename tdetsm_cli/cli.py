@@ -860,7 +860,9 @@ def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, workers
 
 
 def _one_line(message: str) -> str:
-    return " ".join(message.split())
+    """click's message on one line, a value of over 80 characters shown by its start."""
+    words = (w if len(w) <= 80 else f"{w[:40]}...({len(w)} characters)" for w in message.split())
+    return " ".join(words)
 
 
 def main(argv: list[str] | None = None) -> None:

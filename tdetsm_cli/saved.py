@@ -86,8 +86,13 @@ def save_run(folder: str | Path, sc: Scenario, result: SimulationResult, run: Ru
     arrays["joint_names"] = np.array(result.joint_names)
     arrays["columns"] = np.array(result.columns)
     tmp = folder / "run.tmp.npz"
-    np.savez_compressed(tmp, **arrays)
-    tmp.replace(folder / "run.npz")
+    try:
+        np.savez_compressed(tmp, **arrays)
+        tmp.replace(folder / "run.npz")
+    except OSError as exc:  # a full disk says no file name: this one; no half file stays
+        raise OSError(exc.errno, exc.strerror, str(folder / "run.npz")) from exc
+    finally:
+        tmp.unlink(missing_ok=True)
     rec = store.row(run, sc, result, result.wall_time)
     with open(folder / "summary.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rec))

@@ -555,3 +555,21 @@ def test_a_full_disk_names_the_file_and_leaves_no_temporary_file(tmp_path, monke
     assert out.stderr.strip() == "tdetsm: error: fig.png: No space left on device"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no fig.png, no .fig.png.tmp
     assert sorted(p.name for p in run.iterdir()) == before
+
+
+def test_a_full_disk_while_saving_a_run_names_run_npz_and_leaves_no_temporary(
+    tmp_path, monkeypatch
+):
+    import errno
+
+    import tdetsm_cli.saved as saved
+
+    def full(path, **arrays):
+        Path(path).write_bytes(b"PK partial")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(saved.np, "savez_compressed", full)
+    out = tdetsm("run", "sim-one", "--duration", "0.1", "--out", "r", cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.strip() == "tdetsm: error: r/run.npz: No space left on device"
+    assert not (tmp_path / "r" / "run.tmp.npz").exists()
