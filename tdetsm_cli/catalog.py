@@ -11,7 +11,7 @@ import functools
 from pathlib import Path
 
 from .errors import ScenarioError
-from .paths import MAX_EXTENDS, data_dir, resolve, shipped_names
+from .paths import MAX_EXTENDS, data_dir, printable, resolve, shipped_names, show_path
 
 # ---------------------------------------------------------------------------------------
 # Scenarios: the TOML files, read and merged along their ``extends`` (validated in scenarios)
@@ -62,26 +62,46 @@ def merge(base: dict, child: dict) -> dict:
 
 
 def read_merged(path: Path, seen: set) -> dict:
-    """The file's tables over those of the scenario it ``extends`` (and so on up)."""
-    raw = read_toml(path)
-    parent = raw.pop("extends", None)
-    if parent is None:
-        return raw
-    if not isinstance(parent, str):
-        raise ScenarioError(f"{path}: extends: must be a scenario name or path, got {parent!r}")
-    try:
-        parent_path = resolve_scenario(
-            parent if not parent.endswith(".toml") else path.parent / parent
-        )
-    except ScenarioError as exc:
-        raise ScenarioError(f"{path}: extends: {exc}") from None
-    key = parent_path.resolve()
-    if key in seen:
-        raise ScenarioError(f"{path}: extends: {parent!r} extends itself in a loop")
-    if len(seen) >= MAX_EXTENDS:
-        raise ScenarioError(f"{path}: extends: a chain of more than {MAX_EXTENDS} files")
-    seen.add(key)
-    return merge(read_merged(parent_path, seen), raw)
+    """The file's tables over those of the scenario it ``extends`` (and so on up, at most
+    MAX_EXTENDS files); ``seen`` holds the files already in the chain (resolved)."""
+    chain = []  # the file, its parent, its parent's parent, ...
+    current = path
+    while True:
+        raw = read_toml(current)
+        parent = raw.pop("extends", None)
+        chain.append(raw)
+        if parent is None:
+            break
+        where = show_path(current)
+        if not isinstance(parent, str):
+            raise ScenarioError(
+                f"{where}: extends: must be a scenario name or path, got {_show(parent)}"
+            )
+        try:
+            parent_path = resolve_scenario(
+                parent if not parent.endswith(".toml") else current.parent / parent
+            )
+        except ScenarioError as exc:
+            raise ScenarioError(f"{where}: extends: {exc}") from None
+        key = parent_path.resolve()
+        if key in seen:
+            raise ScenarioError(f"{where}: extends: {parent!r} extends itself in a loop")
+        if len(chain) >= MAX_EXTENDS:
+            raise ScenarioError(
+                f"{show_path(path)}: extends: a chain of more than {MAX_EXTENDS} files "
+                f"(at {where}); a scenario extends at most {MAX_EXTENDS - 1} others"
+            )
+        seen.add(key)
+        current = parent_path
+    merged = chain.pop()
+    while chain:
+        merged = merge(merged, chain.pop())
+    return merged
+
+
+def _show(value) -> str:
+    text = printable(repr(value))
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 # ---------------------------------------------------------------------------------------

@@ -30,7 +30,13 @@ from typing import Any
 import numpy as np
 
 from . import paths
-from .catalog import list_scenarios, merge, resolve_scenario, scenario_names  # noqa: F401 (the API offers them here too)
+from .catalog import (  # noqa: F401 (the API offers them here too)
+    list_scenarios,
+    merge,
+    read_merged,
+    resolve_scenario,
+    scenario_names,
+)
 from .controllers import CONTROLLERS, Gains
 from .disturbance import Constant, Disturbance, Sine, Spring
 from .errors import RobotError, ScenarioError, UserInputError
@@ -149,44 +155,6 @@ MAX_EXTENDS = paths.MAX_EXTENDS
 def read_toml(path: Path) -> dict:
     """A scenario file's tables; ScenarioError naming the file if it cannot be read."""
     return paths.read_toml(path, ScenarioError, "scenario file")
-
-
-def read_merged(path: Path, seen: set) -> dict:
-    """The file's tables over those of the scenario it ``extends`` (and so on up, at most
-    MAX_EXTENDS files); ``seen`` holds the files already in the chain (resolved)."""
-    chain = []  # the file, its parent, its parent's parent, ...
-    current = path
-    while True:
-        raw = read_toml(current)
-        parent = raw.pop("extends", None)
-        chain.append(raw)
-        if parent is None:
-            break
-        where = show_path(current)
-        if not isinstance(parent, str):
-            raise ScenarioError(
-                f"{where}: extends: must be a scenario name or path, got {_show(parent)}"
-            )
-        try:
-            parent_path = resolve_scenario(
-                parent if not parent.endswith(".toml") else current.parent / parent
-            )
-        except ScenarioError as exc:
-            raise ScenarioError(f"{where}: extends: {exc}") from None
-        key = parent_path.resolve()
-        if key in seen:
-            raise ScenarioError(f"{where}: extends: {parent!r} extends itself in a loop")
-        if len(chain) >= MAX_EXTENDS:
-            raise ScenarioError(
-                f"{show_path(path)}: extends: a chain of more than {MAX_EXTENDS} files "
-                f"(at {where}); a scenario extends at most {MAX_EXTENDS - 1} others"
-            )
-        seen.add(key)
-        current = parent_path
-    merged = chain.pop()
-    while chain:
-        merged = merge(merged, chain.pop())
-    return merged
 
 
 def _apply_overrides(raw: dict, overrides: dict[str, Any]) -> dict:
