@@ -797,7 +797,7 @@ def _busy(quiet: bool, text: str) -> busy:
 @click.option(
     "--batch",
     "batch_sizes",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=10_000),  # a study of 10 000 runs takes minutes already
     multiple=True,
     help="Also time a gamma x beta x seed study of N runs in batches; repeat for several N.",
 )
@@ -886,7 +886,7 @@ def main(argv: list[str] | None = None) -> None:
         click.echo(f"tdetsm: {printable(str(exc))}", err=True)
         sys.exit(1)
     except OSError as exc:  # a file that cannot be read or written: its name and the reason
-        where = f"{exc.filename}: " if exc.filename else ""
+        where = f"{printable(str(exc.filename))}: " if exc.filename else ""
         click.echo(f"tdetsm: error: {where}{exc.strerror or exc}", err=True)
         sys.exit(2)
     except KeyboardInterrupt:

@@ -127,7 +127,12 @@ def _resolve(spec: str) -> Plugin:
 def check_protocol(obj, spec: str, what: str):
     """``obj`` if it (a controller or its class) has callable ``reset`` and ``step``, else a
     PluginError naming ``spec`` and ``what`` does not meet the protocol."""
-    missing = [m for m in ("reset", "step") if not callable(getattr(obj, m, None))]
+    try:
+        missing = [m for m in ("reset", "step") if not callable(getattr(obj, m, None))]
+    except Exception as exc:
+        raise PluginError(
+            f"controller {spec}: {what} cannot be inspected: {type(exc).__name__}: {exc}"
+        ) from None
     if missing:
         raise PluginError(
             f"controller {spec}: {what} does not meet the controller protocol: "
@@ -151,7 +156,7 @@ def _load_file(spec: str, where: str):
     sys.modules[name] = module  # dataclasses and pickling look the module up by name
     try:
         found.loader.exec_module(module)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure too
         del sys.modules[name]
         raise PluginError(
             f"controller {spec!r}: {where} failed to load: {type(exc).__name__}: {exc}"
@@ -162,7 +167,7 @@ def _load_file(spec: str, where: str):
 def _import(spec: str, where: str):
     try:
         return importlib.import_module(where)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure too
         raise PluginError(
             f"controller {spec!r}: cannot import {where}: {type(exc).__name__}: {exc}"
         ) from None
@@ -206,7 +211,7 @@ def build(plugin: Plugin, sc) -> Any:
             )
     try:
         ctrl = plugin.factory(**kwargs)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure too
         raise PluginError(
             f"controller {plugin.spec!r}: building it failed: {type(exc).__name__}: {exc}"
         ) from None

@@ -258,6 +258,13 @@ def _check_inertia(path: Path, model: pin.Model) -> None:
                 f"positive semi-definite (mass {I.mass:g}, eigenvalues "
                 f"{', '.join(f'{e:.3g}' for e in eig)})"
             )
+    bad = np.flatnonzero(~(model.lowerPositionLimit <= model.upperPositionLimit))
+    if bad.size:
+        j = int(bad[0])
+        raise RobotError(
+            f"{path}: joint {model.names[j + 1]!r}: its limits are reversed or not numbers "
+            f"(lower {model.lowerPositionLimit[j]:g} > upper {model.upperPositionLimit[j]:g})"
+        )
     q = np.clip(np.zeros(model.nq), model.lowerPositionLimit, model.upperPositionLimit)
     M = mass_matrix(model, model.createData(), q)
     eig = np.linalg.eigvalsh(M)

@@ -28,6 +28,7 @@ a plug-in's missing terms).
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import platform
@@ -85,19 +86,11 @@ def save_run(folder: str | Path, sc: Scenario, result: SimulationResult, run: Ru
     arrays = {name: getattr(result, name) for name in SERIES}
     arrays["joint_names"] = np.array(result.joint_names)
     arrays["columns"] = np.array(result.columns)
-    tmp = folder / "run.tmp.npz"
-    try:
-        np.savez_compressed(tmp, **arrays)
-        tmp.replace(folder / "run.npz")
-    except OSError as exc:  # a full disk says no file name: this one; no half file stays
-        raise OSError(exc.errno, exc.strerror, str(folder / "run.npz")) from exc
-    finally:
-        tmp.unlink(missing_ok=True)
     rec = store.row(run, sc, result, result.wall_time)
-    with open(folder / "summary.csv", "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rec))
-        writer.writeheader()
-        writer.writerow(rec)
+    summary = io.StringIO()
+    writer = csv.DictWriter(summary, fieldnames=list(rec), lineterminator="\r\n")
+    writer.writeheader()
+    writer.writerow(rec)
     meta = {
         "scenario": run.scenario,
         "scenario_file": run.path,
@@ -115,7 +108,28 @@ def save_run(folder: str | Path, sc: Scenario, result: SimulationResult, run: Ru
         "workers": result.workers,
         "versions": versions(),
     }
-    (folder / "run.json").write_text(json.dumps(meta, indent=1, default=_plain) + "\n")
+    # all three to temporary files first, then renamed: a failure (a full disk, a file that
+    # cannot be replaced) leaves the run saved there before whole, and no temporary behind
+    files = {
+        "run.npz": "run.tmp.npz",
+        "summary.csv": ".summary.csv.tmp",
+        "run.json": ".run.json.tmp",
+    }
+    target = "run.npz"
+    try:
+        np.savez_compressed(folder / files["run.npz"], **arrays)
+        target = "summary.csv"
+        (folder / files["summary.csv"]).write_text(summary.getvalue(), newline="")
+        target = "run.json"
+        (folder / files["run.json"]).write_text(json.dumps(meta, indent=1, default=_plain) + "\n")
+        for name, tmp in files.items():
+            target = name
+            (folder / tmp).replace(folder / name)
+    except OSError as exc:  # a full disk says no file name: this one
+        raise OSError(exc.errno, exc.strerror, str(folder / target)) from exc
+    finally:
+        for tmp in files.values():
+            (folder / tmp).unlink(missing_ok=True)
     return folder
 
 

@@ -307,13 +307,29 @@ def load_scenario(
     raw = read_merged(path, {path.resolve()})
     raw = _apply_overrides(raw, overrides or {})
     origin = dict(origin or {})
-    return _build(path, raw, origin)
+    return _built(path, raw, origin)
 
 
 def scenario_from_raw(path: str | Path, raw: dict) -> Scenario:
     """A scenario from its merged, overridden tables (``Scenario.raw``, as a saved run keeps
     them); ``path`` is the file it came from (relative URDF paths resolve from there)."""
-    return _build(Path(path), merge(raw, {}), {})
+    return _built(Path(path), merge(raw, {}), {})
+
+
+def _built(path: Path, raw: dict, origin: dict) -> Scenario:
+    """``_build``, with a last defence: values every key's check let through but the physics
+    cannot take (an overflow, a trajectory the integrator cannot follow) are one line naming
+    the file, not a traceback."""
+    try:
+        return _build(path, raw, origin)
+    except (ArithmeticError, ValueError, IndexError, np.linalg.LinAlgError) as exc:
+        if isinstance(exc, ScenarioError):
+            raise
+        raise ScenarioError(
+            f"{show_path(path)}: cannot be built from its values "
+            f"({type(exc).__name__}: {paths.printable(str(exc))[:200]}); check the values of "
+            "its trajectory, friction and gains"
+        ) from None
 
 
 def _label(path: Path) -> Path:
@@ -1019,7 +1035,9 @@ def _read_paper(pt: _Table, ncol: int) -> None:
         pay.string("source", "")
     pay.done()
     order = pt.get("order", [])
-    if not (isinstance(order, list) and all(c in CONTROLLERS for c in order)):
+    if not (
+        isinstance(order, list) and all(isinstance(c, str) and c in CONTROLLERS for c in order)
+    ):
         raise pt.fail(
             "order", f"must list controller names, largest error first, got {_show(order)}"
         )

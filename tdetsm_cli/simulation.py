@@ -369,7 +369,7 @@ def periods(loop, ctrl, q_des, qd_des, qdd_des, y, tau_prev, profile: bool = Fal
         c0 = clock() if profile else 0.0
         try:
             tau_cmd = step(y, q_des[k], qd_des[k], qdd_des[k], tau_prev)
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure too
             failure = ("raised", exc)
             break
         try:
@@ -414,11 +414,11 @@ def _numbers(value, n: int) -> Sequence[float] | None:
 def _call(spec: str | None, stage: str, tk: float, method, *args):
     try:
         return method(*args)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:
         _failed(spec, stage, tk, exc)
 
 
-def _failed(spec: str | None, stage: str, tk: float, exc: Exception):
+def _failed(spec: str | None, stage: str, tk: float, exc: BaseException):
     """A plug-in's exception as a PluginError naming it; the built-in controller's propagates."""
     if spec is None:
         raise exc

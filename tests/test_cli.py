@@ -573,3 +573,66 @@ def test_a_full_disk_while_saving_a_run_names_run_npz_and_leaves_no_temporary(
     assert out.returncode == 2, out.stderr
     assert out.stderr.strip() == "tdetsm: error: r/run.npz: No space left on device"
     assert not (tmp_path / "r" / "run.tmp.npz").exists()
+
+
+EXITING = """
+import sys
+class ExitInit:
+    def __init__(self, n): sys.exit(0)
+    def reset(self, y0, tau0): pass
+    def step(self, y, q_d, qd_d, qdd_d, tau_prev): return 0.0 * y
+class ExitStep:
+    def __init__(self, n): self.k = 0
+    def reset(self, y0, tau0): pass
+    def step(self, y, q_d, qd_d, qdd_d, tau_prev):
+        self.k += 1
+        if self.k > 5:
+            raise SystemExit("bye")
+        return 0.0 * y
+"""
+
+
+@pytest.mark.parametrize(
+    "cls, says",
+    [("ExitInit", "SystemExit"), ("ExitStep", "step raised at t = ")],
+)  # fmt: skip
+def test_a_plugin_calling_sys_exit_is_its_failure_not_a_silent_success(tmp_path, cls, says):
+    (tmp_path / "ex.py").write_text(EXITING)
+    out = tdetsm("run", "sim-two", "--duration", "0.2", "-c", f"ex.py:{cls}", cwd=tmp_path)
+    assert out.returncode == 2 and out.stdout == "", (out.returncode, out.stderr)
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "ex.py:" + cls in lines[0] and says in lines[0], lines
+
+
+@pytest.mark.parametrize(
+    "text, says",
+    [('extends = "sim-two"\n[paper]\norder = [["tsm"]]\n', "paper.order"),
+     ('extends = "scara-chaotic"\n[trajectory]\na = 1e308\n', "cannot be built"),
+     ('extends = "scara-chaotic"\n[trajectory]\nblend = 1e308\n', "cannot be built"),
+     ('extends = "scara-circle"\n[trajectory]\nperiod = 1e308\n', "cannot be built")],
+)  # fmt: skip
+def test_values_the_physics_cannot_take_are_one_line_not_a_traceback(tmp_path, text, says):
+    (tmp_path / "x.toml").write_text(text)
+    out = tdetsm("run", "x.toml", "--duration", "0.2", cwd=tmp_path)
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and says in out.stderr, out.stderr
+
+
+def test_a_run_out_that_fails_keeps_the_run_saved_there_whole(tmp_path, monkeypatch):
+    """The three files are written aside and renamed: a write that fails (a file that cannot
+    be replaced, a full disk) leaves the earlier run as it was and no temporary file."""
+    assert tdetsm("run", "sim-two", "--duration", "0.2", "--out", "r", cwd=tmp_path).returncode == 0
+    before = {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()}
+    real = Path.write_text
+
+    def failing(self, *args, **kw):
+        if self.name == ".run.json.tmp":
+            raise PermissionError(1, "Operation not permitted")
+        return real(self, *args, **kw)
+
+    monkeypatch.setattr(Path, "write_text", failing)
+    out = tdetsm("run", "sim-two", "--duration", "0.3", "-c", "jin", "--out", "r", cwd=tmp_path)
+    assert out.returncode == 2 and out.stderr.strip() == (
+        "tdetsm: error: r/run.json: Operation not permitted"
+    )
+    assert {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()} == before

@@ -102,6 +102,11 @@ def test_a_user_urdf_with_missing_meshes_loads_and_its_dynamics_tag_is_the_defau
         (LINK.format(m=1.0, i=0.01) + JOINT.format(t="fixed"), "no movable joint"),
         ("<link name='l1'/>" + JOINT.format(t="revolute"), "not positive definite"),
         ("<a>" * 100_000 + "</a>" * 100_000, "nested deeper than 64"),  # was a RecursionError
+        (
+            LINK.format(m=1.0, i=0.01)
+            + JOINT.format(t="revolute").replace('lower="-1" upper="1"', 'lower="1" upper="-1"'),
+            "limits are reversed",
+        ),
         *(
             (LINK.format(m=m, i=i) + JOINT.format(t="revolute"), f"link 'l1': <{tag}")
             for m, i, tag in [

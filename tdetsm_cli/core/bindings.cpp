@@ -210,9 +210,11 @@ bool read_numbers(PyObject* obj, PyTypeObject* ndarray, long n, double* out) {
 }
 
 // The exception a controller raised: an Exception is returned (the run stops and names it),
-// anything else (KeyboardInterrupt, SystemExit) propagates.
+// anything else (KeyboardInterrupt) propagates.
 nb::object caught(nb::python_error& e) {
-  if (!e.matches(PyExc_Exception)) throw nb::python_error(std::move(e));
+  // a plug-in's sys.exit is its failure too (periods() in simulation.py takes it so)
+  if (!e.matches(PyExc_Exception) && !e.matches(PyExc_SystemExit))
+    throw nb::python_error(std::move(e));
   return nb::borrow(e.value());
 }
 
