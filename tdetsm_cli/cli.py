@@ -546,7 +546,9 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
 
     values, origin = _overrides(**opts)
     names = None
-    if controllers:
+    if controllers is not None:
+        if not controllers.strip():
+            raise UserInputError("--controllers: empty: give names separated by commas")
         names = [check_controller(c.strip(), "--controllers") for c in controllers.split(",")]
     if plot_file:  # refused before the runs: its suffix, its folder
         from . import plots

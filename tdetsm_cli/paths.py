@@ -56,7 +56,13 @@ def resolve(kind: str, name_or_path: str | Path, suffix: str, error: type[Except
     try:  # a NUL byte (ValueError) or a name too long (OSError) is a name that is no file
         if candidate.suffix == suffix or candidate.exists():
             if not candidate.is_file():
-                what = "not a regular file" if candidate.exists() else "no such file"
+                what = (
+                    "not a regular file"
+                    if candidate.exists()
+                    else "a symbolic link to nothing, or in a loop"
+                    if candidate.is_symlink()
+                    else "no such file"
+                )
                 raise error(f"{show_path(candidate)}: {what}")
             return candidate
         shipped = data_dir(kind) / f"{name_or_path}{suffix}"

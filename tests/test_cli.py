@@ -636,3 +636,14 @@ def test_a_run_out_that_fails_keeps_the_run_saved_there_whole(tmp_path, monkeypa
         "tdetsm: error: r/run.json: Operation not permitted"
     )
     assert {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()} == before
+
+
+def test_an_empty_controller_list_and_a_symlink_loop_are_named_for_what_they_are(tmp_path):
+    out = tdetsm("compare", "sim-two", "--controllers", "", cwd=tmp_path)
+    assert out.returncode == 2 and "--controllers: empty" in out.stderr
+    (tmp_path / "loop.toml").symlink_to("loop.toml")
+    (tmp_path / "gone.toml").symlink_to("nowhere.toml")
+    for name in ("loop.toml", "gone.toml"):
+        out = tdetsm("run", name, cwd=tmp_path)
+        assert out.returncode == 2 and "a symbolic link to nothing, or in a loop" in out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1
