@@ -105,7 +105,7 @@ class Batch:
         seeds = sorted({r.seed for r in self.runs})
         if len(seeds) < 2 or self.random:
             return None
-        if any(sc.encoder.noise != "none" for sc in self.scenarios.values()):
+        if any(sc.encoder.noisy for sc in self.scenarios.values()):
             return None
         return (
             f"{self.file}: batch.seeds: {len(seeds)} seeds, but no run has sensor noise and "

@@ -170,7 +170,7 @@ def _warn(message: str) -> None:
 
 def _seed_note(sc, seed: int | None) -> None:
     """Warn when --seed cannot change the run: the seed draws only the sensor noise."""
-    if seed is not None and sc.encoder.noise == "none":
+    if seed is not None and not sc.encoder.noisy:
         _warn(
             f'--seed {seed}: {sc.name} has no sensor noise (sensor.noise = "none"), '
             "so the seed changes nothing"
@@ -560,9 +560,7 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
         )
     _seed_note(sc, opts["seed"])
     rep = metrics.comparison(sc, outcomes)
-    if plot_file:
-        from . import plots
-
+    if plot_file:  # plots was imported above, where the file was checked
         rep["plot"] = str(plots.save(plots.comparison(sc, outcomes), plot_file, "--plot"))
     _emit(rep, as_json, report.print_comparison)
     if plot_file and not as_json:
@@ -683,10 +681,11 @@ def plot(paths, kind, param, output):
     """
     from . import plots
 
-    target = plots.check_output(output or Path(paths[0]) / "x.png")  # before the figure
+    if output:
+        plots.check_output(output)  # before the figure is drawn
     kind = kind or ("sweep" if param else plots.choose_kind(list(paths)))
     fig = plots.figure(list(paths), kind, param)
-    target = plots.save(fig, output or target.with_name(f"{kind}.png"))
+    target = plots.save(fig, output or Path(paths[0]) / f"{kind}.png")
     click.echo(str(target))
 
 

@@ -144,12 +144,9 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------------------------
-# Finding the files: catalog.py (numpy-free, for `tdetsm list`).  Reading them: here, through
-# paths.read_toml (size, encoding and nesting checked before tomllib), and the overrides
-
-# The extends chain (paths.MAX_EXTENDS files) is followed in a loop, not recursively, and a
-# file met twice is a loop.
-MAX_EXTENDS = paths.MAX_EXTENDS
+# Finding the files and following their extends chains (in a loop, at most paths.MAX_EXTENDS
+# files): catalog.py (numpy-free, for `tdetsm list`).  Each file is read by paths.read_toml
+# (size, encoding and nesting checked before tomllib); the overrides are applied here.
 
 
 def read_toml(path: Path) -> dict:

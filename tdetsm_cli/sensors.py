@@ -23,6 +23,11 @@ class Encoder:
     noise: str  # "none", "uniform" or "gaussian"
     noise_amplitude: np.ndarray  # a (uniform half-width) or sigma (gaussian), rad
 
+    @property
+    def noisy(self) -> bool:
+        """Whether a seed changes the measurements: the seed draws only this noise."""
+        return self.noise != "none"
+
     def draw_noise(self, rng: np.random.Generator, K: int, n: int) -> np.ndarray | None:
         """The additive noise of K samples of n joints, (K, n) rad, or None without noise.
 

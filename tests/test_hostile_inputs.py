@@ -29,7 +29,7 @@ from tdetsm_cli.params import SWEEPABLE
 RNG_SEED = 13  # the number: every generated case is the same on every run
 CAP_BYTES = paths.MAX_FILE_BYTES
 CAP_DEPTH = paths.MAX_NESTING
-CAP_CHAIN = scenarios.MAX_EXTENDS
+CAP_CHAIN = paths.MAX_EXTENDS
 SAMPLES_NEEDLE = f"at most {scenarios.MAX_SAMPLES:,} samples"
 STEPS_NEEDLE = f"at most {scenarios.MAX_PLANT_STEPS:,}"
 RUNS_NEEDLE = f"at most {batchfile.MAX_RUNS:,} runs per batch"
