@@ -656,17 +656,32 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     "--controller",
     "-c",
     "law",
-    help="Tune this built-in law's free gains on the scenario instead, with --budget runs "
-    "(see docs/workbench.md).",
+    help="Tune this law's gains instead (a built-in, or a plug-in FILE.py:Class with TUNABLE "
+    "gains or --tunable), with --budget runs: every gain its equations use, M_bar, K_P and "
+    "K_D included (see docs/workbench.md).",
 )
 @click.option(
     "--budget",
-    type=click.IntRange(min=1),
-    default=32,
+    type=int,
+    default=64,
     show_default=True,
-    help="With --controller: the runs the search may use, the same for every law: at least "
-    "the law's number of free gains, at most 4096 (a law without free gains runs once).",
+    help="With --controller: the runs the search may use, the same for every law, 8 to 4096.",
 )
+@click.option(
+    "--method",
+    type=click.Choice(["sobol-nm", "sobol"]),
+    default="sobol-nm",
+    show_default=True,
+    help="With --controller: half the budget on Sobol points then Nelder-Mead, or Sobol "
+    "points alone (the baseline the optimizer is measured against).",
+)
+@click.option(
+    "--tunable",
+    "tunable_file",
+    type=click.Path(dir_okay=False),
+    help="With a plug-in --controller: a TOML file of [tunable.NAME] tables (docs/plugins.md).",
+)
+@click.option("--duration", type=float, help="Trajectory time to simulate, s.")
 @click.option(
     "--guard",
     is_flag=True,
@@ -677,7 +692,22 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
 @WORKERS
 @JSON
 @click.pass_context
-def tune_cmd(ctx, target, robot, wn, zeta, write_file, law, budget, guard, workers, as_json):
+def tune_cmd(
+    ctx,
+    target,
+    robot,
+    wn,
+    zeta,
+    write_file,
+    law,
+    budget,
+    method,
+    tunable_file,
+    duration,
+    guard,
+    workers,
+    as_json,
+):
     """Tune the gains by the paper's guideline (Sec. 4.4), without the model.
 
     TARGET is a scenario, or a robot name (then the `track` scenario on that robot).
@@ -685,11 +715,13 @@ def tune_cmd(ctx, target, robot, wn, zeta, write_file, law, budget, guard, worke
     noisy, one step back (with --guard, not past the paper's Lemma 2 either); then beta and
     gamma by a grid search on the RMS error.
 
-    With --controller NAME: that law's free gains, M_bar, K_P and K_D kept, by a search of
-    --budget runs (the start, then Sobol points) on the RMS error over Hsia's.
+    With --controller NAME: every gain of that law, M_bar, K_P and K_D included, by a search
+    of --budget runs (the start, Sobol points, then Nelder-Mead) on the RMS error over
+    Hsia's, under the same limits for every law (no divergence, at most 1 % of the samples
+    saturated, chattering at most 2 x the proposed law's).
 
     Example: tdetsm tune ur5 --write ur5-track.toml;
-    tdetsm tune puma --controller ntsm --budget 32
+    tdetsm tune puma --controller ntsm --budget 64
     """
     from . import report, studies
     from . import tune as tuning
@@ -708,8 +740,17 @@ def tune_cmd(ctx, target, robot, wn, zeta, write_file, law, budget, guard, worke
             "tune --controller: --wn and --zeta are the guideline's; a law keeps the "
             "scenario's K_P and K_D (drop them, or drop --controller)"
         )
-    if law is None and "budget" in given:
-        raise UserInputError("tune --budget: only with --controller NAME (the law to tune)")
+    given |= {
+        name
+        for name in ("method", "tunable_file", "duration")
+        if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT
+    }
+    if law is None and given & {"budget", "method", "tunable_file"}:
+        raise UserInputError(
+            "tune --budget, --method, --tunable: only with --controller NAME (the law to tune)"
+        )
+    if tunable_file is not None and law is not None and ":" not in law:
+        raise UserInputError("tune --tunable: only for a plug-in --controller FILE.py:Class")
     values, origin = {}, {}
     scenario = target
     if target in known_robots() or target in ERD_ARMS or target.endswith(".urdf"):
@@ -719,8 +760,12 @@ def tune_cmd(ctx, target, robot, wn, zeta, write_file, law, budget, guard, worke
             f"tune {target}: neither a scenario ({', '.join(scenario_names())}) "
             f"nor a robot ({', '.join(known_robots())}), nor a .toml or .urdf path"
         )
+    if duration is not None:
+        values["run.duration"], origin["run.duration"] = duration, "--duration"
     if law is not None:
-        _tune_law(scenario, robot, law, budget, write_file, workers, as_json)
+        _tune_law(
+            scenario, robot, law, budget, method, tunable_file, values, write_file, workers, as_json
+        )
         return
     if robot:
         values["robot.urdf"], origin["robot.urdf"] = robot, "--robot"
@@ -745,45 +790,96 @@ def tune_cmd(ctx, target, robot, wn, zeta, write_file, law, budget, guard, worke
             _say(f"saved: {write_file}")
 
 
-@cli.command("league", short_help="Every law at its shipped gains on the paper's scenarios.")
+@cli.command("league", short_help="Every law, tuned the same way, on a frozen suite of plants.")
 @click.argument("scenarios", nargs=-1, shell_complete=complete_target)
 @click.option(
-    "--seeds",
-    type=click.IntRange(min=1, max=1000),
-    default=5,
+    "--suite",
+    default=None,
+    help="A suite: paper (the default), hardware, frictionless, or a suite .toml file "
+    "(scenarios/suites/; each names its version).",
+)
+@click.option(
+    "--plants",
+    type=int,
+    default=None,
+    help="Plants per scenario (default: the suite's, 8), the same for every law.",
+)
+@click.option(
+    "--controller",
+    "-c",
+    "plugins",
+    multiple=True,
+    help="A plug-in FILE.py:Class to tune (same budget and method as the built-ins) and "
+    "place in every table; repeatable.",
+)
+@click.option(
+    "--tunable",
+    "tunable_file",
+    type=click.Path(dir_okay=False),
+    help="With --controller: a TOML file of [tunable.NAME] tables (bounds, scale, default, "
+    "relative), instead of the plug-in's TUNABLE (docs/plugins.md).",
+)
+@click.option(
+    "--budget",
+    type=int,
+    default=64,
     show_default=True,
-    help="Seeds of a scenario whose sensor has noise (1..N, the same for every law).",
+    help="With --controller: the runs the plug-in's tuning may use on each scenario.",
 )
 @WORKERS
 @JSON
-def league_cmd(scenarios, seeds, workers, as_json):
-    """Every built-in law at its shipped gains on every paper scenario: one table per
-    scenario and a rank table by the normalized RMS (RMS over the proposed law's (13),
-    averaged over the columns, then over the scenarios).
+def league_cmd(scenarios, suite, plants, plugins, tunable_file, budget, workers, as_json):
+    """Every built-in law at its tuned gains (each tuned the same way: every gain, one budget,
+    one optimizer, one set of limits), and your own with --controller, on every scenario of a
+    suite, each on the same N plants: RMS, max |e|, torque RMS, chattering and the saturated
+    share, normalized by the proposed law (13) at the paper's gains, with 95 % intervals;
+    laws whose intervals overlap share a rank.
 
-    SCENARIOS default to the paper's five.  See docs/workbench.md.
+    SCENARIOS, if given, replace the suite's with the paper suite's box (a quick look, not a
+    frozen suite).  See docs/workbench.md.
 
-    Example: tdetsm league puma scara-circle --json
+    Example: tdetsm league --suite hardware; tdetsm league -c my_law.py:MyLaw --json
     """
-    from . import league, report, studies
+    from . import lawtune, league, report, studies
+    from .registry import names as builtin_names
 
+    if suite is not None and scenarios:
+        raise UserInputError("league: give --suite or SCENARIOS, not both")
+    if not (lawtune.MIN_BUDGET <= budget <= lawtune.MAX_BUDGET):
+        raise UserInputError(
+            f"--budget {budget}: give from {lawtune.MIN_BUDGET} to {lawtune.MAX_BUDGET} runs"
+        )
+    if tunable_file is not None and not plugins:
+        raise UserInputError("--tunable: only with --controller FILE.py:Class (the plug-in)")
     for name in scenarios:
         if name not in scenario_names() and not name.endswith(".toml"):
             raise UserInputError(
                 f"league {name}: a scenario ({', '.join(scenario_names())}) or a .toml path"
             )
+    chosen = (
+        league.adhoc_suite(list(scenarios), plants)
+        if scenarios
+        else league.load_suite(suite or "paper", plants)
+    )
+    tunable, where = None, ""
+    if tunable_file is not None:
+        tunable, where = lawtune.read_tunable(tunable_file), f"{tunable_file}: tunable"
+    for spec in plugins:
+        if spec in builtin_names():
+            raise UserInputError(
+                f"--controller {spec}: a built-in is in the league already; --controller is "
+                "for a plug-in FILE.py:Class"
+            )
+        lawtune.check_plugin(chosen.entries[0].gains, spec, tunable, where)
     with _busy(as_json, "running the league ..."):
         rep = league.league(
-            scenarios or league.PAPER_SCENARIOS,
-            seeds,
+            chosen,
+            list(plugins),
+            budget=budget,
+            tunable=tunable,
+            tunable_origin=where,
             threads=workers or studies.default_workers(),
         )
-    for t in rep["scenarios"]:
-        if not t["reference_finished"]:
-            _warn(
-                f"league: on {t['scenario']} the proposed law (13), the reference, diverged: "
-                "no row of it is normalized or ranked"
-            )
     _emit(rep, as_json, report.print_league)
 
 
@@ -812,22 +908,40 @@ def _check_write(write_file: str | None, scenario: str) -> None:
         )
 
 
-def _tune_law(target, robot, law, budget, write_file, workers, as_json) -> None:
+def _tune_law(
+    target, robot, law, budget, method, tunable_file, values, write_file, workers, as_json
+) -> None:
     """``tune --controller``: lawtune.py's search, reported and written."""
     from . import lawtune, report, studies
 
-    values, origin = ({"robot.urdf": robot}, {"robot.urdf": "--robot"}) if robot else ({}, {})
+    values = dict(values)
+    origin = {k: "--duration" for k in values}
+    if robot:
+        values["robot.urdf"], origin["robot.urdf"] = robot, "--robot"
     _check_write(write_file, target)
+    tunable, where = None, ""
+    if tunable_file is not None:
+        tunable, where = lawtune.read_tunable(tunable_file), f"{tunable_file}: tunable"
+    if ":" in law:
+        lawtune.check_plugin(target, law, tunable, where)
     with _busy(as_json, f"tuning {law} on {target} ({budget} runs) ..."):
         rep = lawtune.tune_law(
-            target, law, budget, values, origin, threads=workers or studies.default_workers()
+            target,
+            law,
+            budget,
+            values,
+            origin,
+            threads=workers or studies.default_workers(),
+            method=method,
+            tunable=tunable,
+            tunable_origin=where,
         )
     if write_file:
         source = target if target in scenario_names() else str(Path(target).absolute())
         text = f"extends = {toml_string(source)}\n"
         if robot:
             text += f"[robot]\nurdf = {toml_string(robot)}\n"
-        _write_scenario(write_file, text + lawtune.toml_block(rep))
+        _write_scenario(write_file, text + lawtune.scenario_tables(rep["gains"]))
         rep["written"] = write_file
     _emit(rep, as_json, report.print_law_tune)
     if write_file and not as_json:

@@ -5,6 +5,11 @@ Everything here returns plain dicts and lists, the shape ``--json`` prints:
     {"scenario": ..., "unit": ..., "columns": [...],
      "rows": [{"controller": ..., "rms": [...], "max": [...], ...}, ...], ...}
 
+Every row carries the metrics ``METRIC_NAMES`` names: RMS and max |e| per column (the
+report's unit), torque RMS and chattering per joint (N m; SimulationResult.chattering: the
+rms of the torque's second difference / 4, its content at the sampling rate), and the share
+of the samples in which each joint's torque saturated.
+
 Errors are the true joint errors q_d - q at the control instants.  ``rms`` counts the whole
 trajectory (t >= 0; a start-up hold before t = 0 is not counted), ``rms_after_startup``
 counts t >= the scenario's ``report.settle_time``.
@@ -33,6 +38,13 @@ def _scaled(values, scale: float) -> list[float | None]:
     return [None if math.isnan(x) else float(x) * scale for x in values]
 
 
+METRIC_NAMES = {  # a row's key -> what the tables call it
+    "rms": "RMS error",
+    "max": "max |e|",
+    "tau_rms": "torque RMS (N m)",
+    "chattering": "chattering (N m)",
+    "saturated_share": "saturated share",
+}
 TIMING = "timing"  # the one key of a --json output that differs between identical runs
 
 
@@ -46,6 +58,8 @@ def result_row(result: SimulationResult, unit: str) -> dict:
         "rms_after_startup": _scaled(result.rms(result.settle_time), k),
         "max": _scaled(result.max_error(), k),
         "tau_rms": _scaled(result.tau_rms(), 1.0),
+        "chattering": _scaled(result.chattering(), 1.0),
+        "saturated_share": _scaled(result.saturated_share(), 1.0),
         "saturation_count": [int(x) for x in result.saturation_count()],
         "engine": result.engine,
         "workers": result.workers,
@@ -63,6 +77,9 @@ def diverged_row(name: str, exc: Exception) -> dict:
         "rms": None,
         "rms_after_startup": None,
         "max": None,
+        "tau_rms": None,
+        "chattering": None,
+        "saturated_share": None,
     }
 
 

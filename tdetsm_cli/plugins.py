@@ -41,6 +41,7 @@ import hashlib
 import importlib
 import importlib.util
 import inspect
+import os
 import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -96,12 +97,13 @@ def _builtin_names() -> tuple[str, ...]:
 
 
 def resolve(spec: str) -> Plugin:
-    """The plug-in a spec names (not a built-in); PluginError naming the spec otherwise."""
-    return _resolve(spec)
+    """The plug-in a spec names (not a built-in); PluginError naming the spec otherwise.  A
+    relative FILE.py is the working folder's: the folder is part of what is remembered."""
+    return _resolve(spec, os.getcwd())
 
 
 @cache
-def _resolve(spec: str) -> Plugin:
+def _resolve(spec: str, folder: str) -> Plugin:
     target = entry_points().get(spec, spec)
     if not spec.isprintable():  # it labels the run's row in every table
         raise PluginError(f"controller {spec!r}: must be printable text (no control characters)")

@@ -11,6 +11,7 @@ key columns (``print_table``); a comparison turns to a row per controller and co
 
 from __future__ import annotations
 
+import math
 import os
 from typing import TYPE_CHECKING, TextIO
 
@@ -330,8 +331,41 @@ def comparison_long(rep: dict, width: int = 80) -> Table:
     return keep_values(table, labels=2)
 
 
+def _joined(values, digits: int = 3, scale: float = 1.0) -> str:
+    return " ".join(_fmt(None if v is None else v * scale, digits) for v in values)
+
+
+def metrics_table(rep: dict) -> Table:
+    """The other metrics of a comparison, a row per controller: max |e| per column, torque
+    RMS, chattering and the saturated share per joint ("a / b / c": one value per column or
+    joint)."""
+    table = Table(
+        title=f"{rep['scenario']}: the other metrics",
+        caption=(
+            f"max |e| in {rep['unit']} per column; torque RMS and chattering (rms of the "
+            "torque's second difference / 4) in N m, and the share of samples saturated, "
+            "per joint; t >= 0."
+        ),
+        caption_justify="left",
+    )
+    for name in ("controller", "max |e|", "torque RMS", "chattering", "saturated %"):
+        table.add_column(name, justify="left" if name == "controller" else "right")
+    for row in rep["rows"]:
+        if row["status"] != "ok":
+            continue
+        table.add_row(
+            row["label"],
+            _joined(row["max"]),
+            _joined(row["tau_rms"]),
+            _joined(row["chattering"]),
+            _joined(row["saturated_share"], 2, 100.0),
+        )
+    return keep_values(table)
+
+
 def print_comparison(rep: dict, console: Console) -> None:
     print_table(comparison_table(rep, console.width), console)
+    print_table(metrics_table(rep), console)
     after = "; ".join(
         f"{r['label']} " + ", ".join(_fmt(x) for x in r["rms_after_startup"])
         for r in rep["rows"]
@@ -686,64 +720,89 @@ def print_summary(rep: dict, console: Console) -> None:
     print_table(keep_values(table, labels=0), console, keys=len(keys))
 
 
+def _ci(st: dict, digits: int = 3) -> str:
+    """A mean and its interval: "0.412 [0.398, 0.426]"; "diverged" where not finite."""
+    if not math.isfinite(st["mean"]):
+        return "diverged"
+    if st["low"] == st["high"]:
+        return _fmt(st["mean"], digits)
+    return f"{_fmt(st['mean'], digits)} [{_fmt(st['low'], digits)}, {_fmt(st['high'], digits)}]"
+
+
 def print_league(rep: dict, console: Console) -> None:
-    """``league``: a table per scenario (mean +- std over seeds), then the rank table."""
-    ref = rep["reference"]
+    """``league``: a table per entry (normalized metrics with their intervals, the rank by the
+    primary metric), then the overall rank with a rank per metric and the Pareto set."""
+    suite = rep["suite"]
+    conf = f"{100 * rep['confidence']:g} %"
     for t in rep["scenarios"]:
-        seeds = t["seeds"]
-        spread = len(seeds) > 1
         table = Table(
-            title=f"{t['scenario']}: RMS tracking error ({t['unit']})",
+            title=f"{t['entry']}: {t['plants']} plant(s), normalized by {rep['reference']}",
             caption=(
-                f"mean +- std over seeds {seeds[0]}..{seeds[-1]}; "
-                if spread
-                else f"seed {seeds[0]}; "
-            )
-            + f"norm. = mean over the columns of RMS / RMS of {ref} (13).",
+                f"RMS, max |e|, chattering: mean over the plants of (mean over the columns of "
+                f"the law's / the reference's on the same plant), [{conf} interval]; "
+                f"RMS in {t['unit']} of the reference: "
+                + " ".join(_fmt(x) for x in t["rows"][0]["rms"] or [])
+                + "; sat. = the largest share of saturated samples on a joint; rank by RMS, "
+                "shared where intervals overlap."
+            ),
             caption_justify="left",
         )
-        table.add_column("law")
-        table.add_column("family")
-        for c in t["columns"]:
-            table.add_column(c, justify="right")
-        table.add_column("norm.", justify="right")
-        for row in t["rows"]:
-            if row["status"] != "ok":
-                cells = ["diverged"] + [""] * (len(t["columns"]) - 1)
-            else:
-                cells = [
-                    f"{m:.4g} +- {d:.2g}" if spread else f"{m:.4g}"
-                    for m, d in zip(row["rms_mean"], row["rms_std"], strict=True)
-                ]
-            norm = "" if row["normalized"] is None else f"{row['normalized']:.3g}"
-            table.add_row(row["label"], row["family"], *cells, norm)
-        print_table(keep_values(table, 2), console, keys=2)
+        for name in ("rank", "law", "gains", "RMS", "max |e|", "chattering", "sat. %"):
+            table.add_column(name, justify="left" if name in ("law", "gains") else "right")
+        for row in sorted(t["rows"], key=lambda r: (r["rank"]["rms"], r["rms_norm"]["mean"])):
+            sat = row["saturated_share_norm"]
+            table.add_row(
+                str(row["rank"]["rms"]),
+                row["label"] + (f" ({row['diverged']} diverged)" if row["diverged"] else ""),
+                row["gains"],
+                _ci(row["rms_norm"]),
+                _ci(row["max_norm"]),
+                _ci(row["chattering_norm"]),
+                "-" if not math.isfinite(sat["mean"]) else _fmt(100 * sat["mean"], 2),
+            )
+        print_table(keep_values(table, 3), console, keys=3)
     table = Table(
-        title="rank: normalized RMS averaged over the scenarios",
-        caption="1 = as the proposed law (13) at the paper's gains; lower is better.",
+        title=f"{suite['name']} suite, version {suite['version']}: the rank over its scenarios",
+        caption=(
+            "per plant, the geometric mean over the scenarios of the normalized value, then "
+            f"mean [{conf} interval] over the plants; 1 = as {rep['reference']}; a rank is "
+            "1 + the laws whose interval lies wholly below, so overlapping laws share it.  "
+            "Ranks by RMS / max |e| / torque RMS / chattering.  Pareto set of RMS against "
+            "chattering: " + ", ".join(rep["pareto"]) + "."
+        ),
         caption_justify="left",
     )
-    for name in ("rank", "law", "family", "mean norm. RMS", "scenarios"):
-        table.add_column(name, justify="right" if name in ("rank", "mean norm. RMS") else "left")
+    for name in ("rank", "law", "norm. RMS", "norm. chattering", "ranks"):
+        table.add_column(name, justify="left" if name in ("law",) else "right")
     for r in rep["rank"]:
-        done = f"{r['scenarios']}" + (
+        ranks = " / ".join(str(r["rank"][k]) for k in ("rms", "max", "tau_rms", "chattering"))
+        label = r["label"] + (
             f" (diverged on {', '.join(r['diverged_on'])})" if r["diverged_on"] else ""
         )
-        value = "-" if r["mean_normalized"] is None else f"{r['mean_normalized']:.3g}"
-        table.add_row(str(r["rank"]), r["label"], r["family"], value, done)
-    print_table(keep_values(table, 3), console, keys=3)
+        table.add_row(str(r["rank"]["rms"]), label, _ci(r["rms"]), _ci(r["chattering"]), ranks)
+    print_table(keep_values(table, 2), console, keys=2)
+    for p in rep["plugins"]:
+        console.print(
+            f"{p['controller']} tuned on {p['scenario']} with {p['budget']} runs: cost "
+            f"{p['start_cost']:.4g} -> {p['best_cost']:.4g} (RMS over Hsia's law (31))",
+            markup=False,
+            highlight=False,
+        )
 
 
 def print_law_tune(rep: dict, console: Console) -> None:
-    """``tune --controller``: the law's tuned gains, as TOML, and what the search gained."""
-    from .lawtune import CHATTER, toml_block
+    """``tune --controller``: the box, what the search gained, the tuned gains as TOML."""
+    from .lawtune import CHATTER, SATURATED_SHARE, toml_block
 
-    free = ", ".join(rep["free"]) or "none"
     console.print(
-        f"{rep['scenario']}: {rep['controller']} tuned with {rep['runs']} run(s) (free gains: "
-        f"{free}); cost = mean RMS over Hsia's law (31): start {rep['start_cost']:.4g}, "
-        f"best {rep['best_cost']:.4g} (run {rep['best_run']}; {rep['feasible']} of "
-        f"{rep['runs']} chattered no more than {CHATTER:g} x the proposed law)"
+        f"{rep['scenario']}: {rep['controller']} tuned with {rep['runs']} run(s) "
+        f"({rep['method']}) over the box: {'; '.join(rep['box']) or 'none'}.  Cost = mean RMS "
+        f"over Hsia's law (31): start {rep['start_cost']:.4g}, best {rep['best_cost']:.4g} "
+        f"(run {rep['best_run']}); {rep['feasible']} of {rep['runs']} runs within the limits "
+        f"(finished, saturated on at most {100 * SATURATED_SHARE:g} % of the samples, "
+        f"chattering at most {CHATTER:g} x the proposed law's).",
+        markup=False,
+        highlight=False,
     )
     console.print(toml_block(rep), markup=False, highlight=False)
 
@@ -816,6 +875,24 @@ def print_robustness(rep: dict, console: Console) -> None:
         )
         table.add_row("", share, "worst", *(_fmt(x) for x in row["worst_rms"]), end_section=True)
     print_table(keep_values(table, labels=1), console, keys=3)
+    other = Table(
+        title=f"{rep['scenario']}: the other metrics, median over the bounded runs",
+        caption=f"max |e| in {rep['unit']} per column; torque RMS and chattering (rms of the "
+        "torque's second difference / 4) in N m, and the share of samples saturated, per joint.",
+        caption_justify="left",
+    )
+    for name in ("controller", "max |e|", "torque RMS", "chattering", "saturated %"):
+        other.add_column(name, justify="left" if name == "controller" else "right")
+    for row in rep["controllers"]:
+        if row["median_rms"] is not None:
+            other.add_row(
+                row["label"],
+                _joined(row["median_max"]),
+                _joined(row["median_tau_rms"]),
+                _joined(row["median_chattering"]),
+                _joined(row["median_saturated_share"], 2, 100.0),
+            )
+    print_table(keep_values(other), console)
     for row in rep["controllers"]:
         lines = []
         worst = row["worst_run"]

@@ -58,6 +58,7 @@ DEFAULT_BOX: dict[str, dict] = {
     "control.m_bar": {"scale": [0.5, 1.5]},
 }
 DEFAULT_ORIGIN = "the default box"
+OTHER_METRICS = ("max", "tau_rms", "chattering", "saturated_share")  # beside the RMS
 BOX_TABLES = ("random", "set")  # a box file's [batch.random] and [batch.set]
 LABEL = Path("robustness")  # names the in-memory batch where no box file does
 
@@ -88,6 +89,10 @@ class Box:
                 what = f"{key} one of {len(args)} values"
             out.append(f"{what} ({self.origin.get(key, '')})")
         return out
+
+
+def _plain(a) -> list[float] | None:
+    return None if a is None else [float(x) for x in a]
 
 
 def parse_range(text: str, option: str) -> tuple[float, float]:
@@ -265,6 +270,14 @@ class ControllerRuns:
     rms: np.ndarray  # (runs, columns), SI; NaN in a row that is not bounded
     status: tuple[str, ...]  # per run: "bounded", "diverged" or "failed" (a plug-in's error)
     reasons: tuple[str, ...]  # per run: why it is not bounded ("" where it is)
+    # the other metrics per run (metrics.METRIC_NAMES): "max" (runs, columns) SI, "tau_rms",
+    # "chattering" (runs, joints) N m, "saturated_share" (runs, joints); NaN where not bounded
+    other: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def median_of(self, name: str) -> np.ndarray | None:
+        """Per column or joint, the median of another metric over the bounded runs."""
+        ok = self.other[name][self.bounded]
+        return np.median(ok, axis=0) if len(ok) else None
 
     @property
     def bounded(self) -> np.ndarray:
@@ -346,6 +359,10 @@ class Robustness:
                     "failed": c.count("failed"),
                     "bounded_share": c.share,
                     "median_rms": scaled(c.median),
+                    "median_max": scaled(c.median_of("max")),
+                    "median_tau_rms": _plain(c.median_of("tau_rms")),
+                    "median_chattering": _plain(c.median_of("chattering")),
+                    "median_saturated_share": _plain(c.median_of("saturated_share")),
                     "worst_rms": scaled(c.worst),
                     "worst_seed": None
                     if per_col is None
@@ -468,6 +485,11 @@ def run_plan(
         for s in seeds
     )
     rms = np.full((len(batch.runs), ncol), np.nan)
+    nj = p.scenario.n
+    other = {
+        name: np.full((len(batch.runs), ncol if name == "max" else nj), np.nan)
+        for name in OTHER_METRICS
+    }
     status = ["bounded"] * len(batch.runs)
     reasons = [""] * len(batch.runs)
     threads = max(1, workers)
@@ -485,6 +507,10 @@ def run_plan(
                 raise outcome
             else:
                 rms[i] = np.asarray(outcome.rms(), dtype=float)
+                other["max"][i] = outcome.max_error()
+                other["tau_rms"][i] = outcome.tau_rms()
+                other["chattering"][i] = outcome.chattering()
+                other["saturated_share"][i] = outcome.saturated_share()
         if progress is not None:
             progress(len(chunk))
     per = []
@@ -496,6 +522,7 @@ def run_plan(
                 rms=rms[rows],
                 status=tuple(status[i] for i in rows),
                 reasons=tuple(reasons[i] for i in rows),
+                other={name: values[rows] for name, values in other.items()},
             )
         )
     return Robustness(

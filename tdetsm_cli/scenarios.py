@@ -141,6 +141,10 @@ class Scenario:
     # [league]: the paper's family tuned with the laws' budget, as overrides (league.py only)
     league: dict = field(default_factory=dict)
     drive: Drive | None = None  # [drive]: a two-mass drive train per joint (drivetrain.py)
+    # the friction table's levels before friction.scale: the nominal friction a model-based
+    # baseline identifies (friction.scale is the plant's departure from it, which the
+    # league and robustness draw and the baselines do not see)
+    friction_table: JointFriction | None = None
 
     @property
     def n(self) -> int:
@@ -378,7 +382,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     period = control.gains.period
     pt = table("plant", default={})
     integrator, step = _read_plant(pt, period)
-    friction = _read_friction(table("friction", n, {}), robot)
+    friction, friction_table = _read_friction(table("friction", n, {}), robot)
     dt = table("drive", n, {})
     drive = _read_drive(dt, robot, integrator) if top.has("drive") else None
     disturbance = _read_disturbance(top, n)
@@ -422,6 +426,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         path=path,
         robot=robot,
         friction=friction,
+        friction_table=friction_table,
         disturbance=disturbance,
         encoder=encoder,
         actuator=actuator,
@@ -600,29 +605,36 @@ def _read_laws(ct: _Table, gains: Gains) -> dict[str, dict]:
 
 
 def _read_league(lt: _Table) -> dict[str, dict[str, Any]]:
-    """[league]: for members of the paper's family, their free gains tuned with the same
-    budget as the laws after the paper (``league.tsm = { beta = 12.0, gamma = 0.5 }``), run by
-    ``tdetsm league`` beside the paper's gains: name -> dotted overrides."""
+    """[league.NAME]: a built-in law's gains tuned by ``tdetsm tune`` (lawtune.py: every gain,
+    one budget, one set of limits), as dotted keys (``"control.k_p" = [2500.0, 2500.0]``,
+    ``"control.ntsm.b" = 37.4``), run by ``tdetsm league``: name -> dotted overrides.  The
+    keys must be ones the law's tuning sets; the values are checked where the league loads
+    the scenario with them."""
     from . import registry
-    from .laws.spec import check
 
     out = {}
     for name in list(lt.table):
-        free = registry.FAMILY_FREE.get(name)
-        if not free:
-            raise lt.fail(
-                name,
-                "not a member of the paper's family with free gains (one of "
-                f"{', '.join(k for k, v in registry.FAMILY_FREE.items() if v)})",
-            )
+        if name not in registry.names():
+            raise lt.fail(name, f"not a built-in law (one of {', '.join(registry.names())})")
         value = lt.get(name)
         if not isinstance(value, dict):
-            raise lt.fail(name, f"must be a table of {name}'s gains, got {_show(value)}")
-        try:
-            check(free, lt.n, value)
-        except registry.GainError as exc:
-            raise lt.fail(f"{name}.{exc.key}", exc.message) from None
-        out[name] = {f"control.{k}": v for k, v in value.items()}
+            raise lt.fail(name, f"must be a table of {name}'s tuned gains, got {_show(value)}")
+        allowed = registry.tuned_keys(name)
+        for key, v in value.items():
+            if key not in allowed:
+                raise lt.fail(
+                    f'{name}."{key}"',
+                    f"not a gain {name}'s tuning sets (it sets: {', '.join(sorted(allowed))})",
+                )
+            items = v if isinstance(v, list) else [v]
+            if not items or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                for x in items
+            ):
+                raise lt.fail(
+                    f'{name}."{key}"', f"must be a finite number or a list of them, got {_show(v)}"
+                )
+        out[name] = dict(value)
     lt.done()
     return out
 
@@ -651,8 +663,10 @@ def _read_plant(pt: _Table, period: float) -> tuple[str, float | str]:
     return integrator, step
 
 
-def _read_friction(ft: _Table, robot: Robot) -> JointFriction:
-    """By default the URDF's <dynamics friction damping> (zero where it has none)."""
+def _read_friction(ft: _Table, robot: Robot) -> tuple[JointFriction, JointFriction]:
+    """The plant's friction (the table's levels times ``friction.scale``) and the table's
+    levels themselves; by default the URDF's <dynamics friction damping> (zero where it has
+    none)."""
     coulomb = _effort_vector(ft, "coulomb", robot.friction, robot, robot.friction, lo=0.0)
     static = _effort_vector(ft, "static", coulomb, robot, robot.friction, lo=0.0)
     if np.any(static < coulomb):
@@ -662,6 +676,12 @@ def _read_friction(ft: _Table, robot: Robot) -> JointFriction:
     viscous = _effort_vector(ft, "viscous", robot.damping, robot, robot.damping, lo=0.0)
     # scale: one factor per joint on every level (a friction study, robustness.py, draws it)
     scale = ft.vector("scale", 1.0, lo=0.0)
+    table = JointFriction(
+        viscous=viscous.copy(),
+        coulomb=coulomb.copy(),
+        static=static.copy(),
+        stribeck_velocity=ft.vector("stribeck_velocity", 0.01, lo=0.0, lo_open=True),
+    )
     friction = JointFriction(
         viscous=viscous * scale,
         coulomb=coulomb * scale,
@@ -671,7 +691,7 @@ def _read_friction(ft: _Table, robot: Robot) -> JointFriction:
     ft.done()
     if why := too_many_dry_joints(friction):  # refused here, not after a run of 3^n solves
         raise ft.fail("coulomb", f"{robot.name}: {why}")
-    return friction
+    return friction, table
 
 
 def _read_drive(dt: _Table, robot: Robot, integrator: str) -> Drive:

@@ -137,6 +137,20 @@ class SimulationResult:
         """Control periods in which each joint's torque was saturated (whole run)."""
         return self.saturated.sum(axis=0)
 
+    def chattering(self) -> np.ndarray:
+        """The torque's content at the sampling rate per joint, N m: rms of the second
+        difference tau_k - 2 tau_{k-1} + tau_{k-2} over the trajectory (t >= 0), / 4 (so
+        that a torque alternating +-a between samples measures a)."""
+        tau = self.tau[self.window()]
+        if tau.shape[0] < 3:
+            return np.zeros(tau.shape[1])
+        return np.sqrt(np.mean(np.diff(tau, 2, axis=0) ** 2, axis=0)) / 4.0
+
+    def saturated_share(self) -> np.ndarray:
+        """The share of the samples (t >= 0) in which each joint's torque was saturated."""
+        w = self.window()
+        return self.saturated[w].mean(axis=0) if w.any() else np.zeros(self.saturated.shape[1])
+
 
 def _delay_difference(x: np.ndarray) -> np.ndarray:
     d = np.zeros_like(x)

@@ -21,7 +21,9 @@ CONTROLLER_COLOURS: dict[str, str] = {
     "sta": "#8C564B",  # brown
     "asmc": "#F0E442",  # yellow
     "pid": "#7F7F7F",  # grey: a baseline
+    "adrc": "#882255",  # wine: a baseline
     "ctc": "#000000",  # black: the model-based baseline
+    "slotine-li": "#332288",  # indigo: the model-based adaptive baseline
 }
 CYCLE: tuple[str, ...] = ("#1F77B4", "#2CA02C", "#9467BD", "#17BECF", "#BCBD22", "#FF7F0E")
 DESIRED = "#444444"  # the reference: dashed dark grey everywhere

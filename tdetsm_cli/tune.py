@@ -61,9 +61,9 @@ BETAS = (2.5, 5.0, 10.0, 20.0, 40.0)
 
 
 def jitter(result) -> np.ndarray:
-    """rms(tau_k - 2 tau_{k-1} + tau_{k-2}) / 4 per joint over the trajectory, N m."""
-    tau = result.tau[result.window()]
-    return np.sqrt(np.mean(np.diff(tau, 2, axis=0) ** 2, axis=0)) / 4.0
+    """rms(tau_k - 2 tau_{k-1} + tau_{k-2}) / 4 per joint over the trajectory, N m
+    (SimulationResult.chattering)."""
+    return result.chattering()
 
 
 def _noise(result, limit: np.ndarray) -> np.ndarray:

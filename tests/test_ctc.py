@@ -46,10 +46,14 @@ def rms(clean):
 
 
 def test_registry():
-    assert BASELINES["ctc"] is ctc and len(BASELINES) == 1
+    assert BASELINES["ctc"] is ctc and list(BASELINES) == ["ctc", "slotine-li"]
     assert (ctc.NAME, ctc.FAMILY) == ("ctc", "model-based")
-    assert [g.name for g in ctc.GAINS] == ["model_error"]
+    assert [g.name for g in ctc.GAINS] == ["model_error", "k_i", "friction_error", "friction_width"]
     assert ctc.GAINS[0].default == ctc.MODEL_ERROR_DEFAULT == 1.0
+    # the options are off by default; only k_i is searched (the others are the plant's mismatch)
+    assert ctc.K_I_DEFAULT == ctc.FRICTION_ERROR_DEFAULT == 0.0
+    assert [g.name for g in ctc.GAINS if g.search] == ["k_i"]
+    assert ctc.GAINS[1].search == ("log", 1.0, 1e5)
 
 
 def test_exact_model_tracks_to_the_hold_and_velocity_estimate(rms):
@@ -112,6 +116,12 @@ def test_built_from_plain_values_and_the_plant_is_unchanged():
         "gravity",
         "model_error",
         "lock",
+        "k_i",
+        "tau_max",
+        "friction_error",
+        "friction_width",
+        "viscous",
+        "coulomb",
     ]
     short = load_scenario("puma", overrides={**CLEAN, "run.duration": 0.5, "startup.hold": 0.0})
     model = short.robot.model
@@ -130,3 +140,170 @@ def test_built_from_plain_values_and_the_plant_is_unchanged():
 def test_bad_model_error_is_refused(clean, bad):
     with pytest.raises(ValueError, match=r"control\.ctc\.model_error: must be a finite number > 0"):
         build(clean, bad)
+
+
+# ---- the options: the integral term (I) and the friction feedforward (F) -------------------
+
+
+class Recorder:
+    """A controller that hands everything to ``inner`` and keeps what went in and came out."""
+
+    def __init__(self, inner):
+        self.inner, self.name, self.calls = inner, inner.name, []
+
+    def reset(self, y0, tau0=None):
+        self.y0 = np.array(y0, dtype=float)
+        self.inner.reset(y0, tau0)
+
+    def step(self, y, q_d, qd_d, qdd_d, tau_prev=None):
+        tau = self.inner.step(y, q_d, qd_d, qdd_d, tau_prev)
+        self.calls.append([np.array(x, dtype=float) for x in (y, q_d, qd_d, qdd_d, tau)])
+        return tau
+
+
+def test_at_the_options_defaults_the_torque_is_the_computed_torque_formula_to_the_bit():
+    """puma as shipped (friction, quantization, torque limits: registry.build hands ctc the
+    torque limit and the friction levels) at k_i = 0, friction_error = 0: every sample's torque
+    is M_hat(y) (qdd_d + K_D e_dot + K_P e) + rnea(y, v_hat, 0), evaluated here in that order
+    on a model of our own, bit for bit."""
+    from tdetsm_cli import registry
+
+    sc = load_scenario(  # puma.toml turns the friction model on (for the league): off here
+        "puma", {"run.duration": 3.0, "startup.hold": 0.2, "control.ctc.friction_error": 0.0}
+    )
+    law = registry.build("ctc", sc)
+    assert np.isfinite(law.tau_max).all() and np.any(law.viscous > 0) and law.k_i.sum() == 0
+    rec = Recorder(law)
+    simulate(sc, controller=rec)
+    model = ctc.nominal_model(sc.robot.urdf, sc.robot.model.armature, 9.81, 1.0)
+    data = model.createData()
+    k_p, k_d, L, z = sc.gains.k_p, sc.gains.k_d, sc.gains.period, np.zeros(3)
+    y1 = rec.y0
+    assert len(rec.calls) == round((3.0 + 0.2) / L) + 1  # t = -0.2 s to 3 s, both ends
+    for y, q_d, qd_d, qdd_d, tau in rec.calls:
+        v_hat = (y - y1) / L
+        u0 = qdd_d + k_d * (qd_d - v_hat) + k_p * (q_d - y)
+        expected = mass_matrix(model, data, y) @ u0 + pin.rnea(model, data, y, v_hat, z).copy()
+        np.testing.assert_array_equal(tau, expected)
+        y1 = y
+
+
+def test_the_friction_feedforward_is_its_closed_form(clean):
+    """(F): the torque with friction_error = 0.8 minus the torque without it, at the same
+    samples, is 0.8 (F_v qd_d + F_c tanh(qd_d / w)), reference velocity only (the
+    measurement does not enter it); 0 at qd_d = 0."""
+    F_v, F_c, w = (
+        np.array([5.8, 9.5, 4.0]),
+        np.array([5.0, 12.4, 7.9]),
+        np.array([1e-3, 2e-3, 0.01]),
+    )
+    plain = build(clean)
+    g = clean.gains
+    armature, gravity = np.array(clean.robot.model.armature), 9.81
+    with_f = CTC(
+        3, g.period, g.k_p, g.k_d, clean.robot.urdf, armature, gravity,
+        friction_error=0.8, friction_width=w, viscous=F_v, coulomb=F_c,
+    )  # fmt: skip
+    y0 = np.array([0.1, -0.2, 0.3])
+    for c in (plain, with_f):
+        c.reset(y0)
+    rng = np.random.default_rng(3)
+    for qd_d in ([0.0, 0.0, 0.0], [1e-3, -2e-3, 0.5], [-0.3, 4e-4, -1e-3]):
+        qd_d = np.array(qd_d)
+        y = y0 + rng.normal(0, 1e-3, 3)
+        q_d, qdd_d = y + rng.normal(0, 1e-2, 3), rng.normal(0, 1, 3)
+        diff = with_f.step(y, q_d, qd_d, qdd_d) - plain.step(y, q_d, qd_d, qdd_d)
+        closed = 0.8 * (F_v * qd_d + F_c * np.tanh(qd_d / w))
+        np.testing.assert_allclose(diff, closed, rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(with_f.n_hat - plain.n_hat, closed, rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(with_f.friction_torque(qd_d), closed, rtol=1e-14, atol=0)
+    assert np.all(with_f.friction_torque(np.zeros(3)) == 0.0)
+
+
+def _integral_pair(clean, k_i, tau_max=math.inf):
+    g = clean.gains
+    args = (3, g.period, g.k_p, g.k_d, clean.robot.urdf, np.array(clean.robot.model.armature), 9.81)
+    return CTC(*args, k_i=k_i, tau_max=tau_max), CTC(*args)
+
+
+def test_the_integral_is_the_trapezoid_of_the_error(clean):
+    """(I) with the arm held at y0 and an error e_k = a + b t_k: the trapezoid is exact for a
+    line, so I_k = a t_k + b t_k^2 / 2 (I_0 = 0 at the first sample, t_0 = 0), and the torque
+    is the k_i = 0 one plus M_hat(y0) k_i I_k."""
+    k_i = np.array([300.0, 1000.0, 50.0])
+    c, c0 = _integral_pair(clean, k_i)
+    y0 = np.array([0.2, -0.5, 0.8])
+    a, b = np.array([1e-3, -2e-3, 5e-4]), np.array([0.01, 0.03, -0.02])
+    L, z = clean.gains.period, np.zeros(3)
+    M = mass_matrix(c.model, c.data, y0)
+    c.reset(y0)
+    c0.reset(y0)
+    for k in range(6):
+        t = k * L
+        q_d = y0 + a + b * t
+        tau, tau0 = c.step(y0, q_d, z, z), c0.step(y0, q_d, z, z)
+        closed = a * t + b * t * t / 2
+        np.testing.assert_allclose(c.integral, closed, rtol=1e-12, atol=1e-18)
+        np.testing.assert_allclose(tau - tau0, M @ (k_i * closed), rtol=1e-9, atol=1e-12)
+
+
+def test_the_integral_freezes_while_the_command_is_past_the_limit_and_unwinds_after(clean):
+    """Anti-windup: joint 3 alone has an integral (k_i = 5000) and a limit; the error is a
+    constant E, so I_3 would grow by L E a sample.  It grows until the command it would give
+    is past the limit (sample k*, predicted here from M_hat, rnea and K_P), then stays at
+    (k* - 1) L E, the command below the limit; once the error turns to -E the command falls
+    back inside and I_3 unwinds by L E a sample (the first sample's trapezoid is 0)."""
+    L, z = clean.gains.period, np.zeros(3)
+    y0, E = np.array([0.2, -0.5, 0.8]), 2e-2
+    probe = build(clean)
+    probe.reset(y0)
+    base = probe.step(y0, y0 + E, z, z)  # K_P E through M_hat, plus gravity: I = 0
+    M = mass_matrix(probe.model, probe.data, y0)
+    k_i = 5000.0
+    limit = base[2] + M[2, 2] * k_i * 10.5 * L * E  # passed at I_3 = 11 L E: k* = 11
+    assert base[2] > 0
+    c, _ = _integral_pair(clean, [0.0, 0.0, k_i], [math.inf, math.inf, limit])
+    c.reset(y0)
+    for k in range(20):
+        tau = c.step(y0, y0 + E, z, z)
+        assert c.integral[2] == pytest.approx(min(k, 10) * L * E, rel=1e-12), k
+        assert tau[2] <= limit
+        np.testing.assert_allclose(c.integral[:2], k * L * E, rtol=1e-12)  # no limit there
+    frozen = c.integral[2]
+    for j in range(5):
+        tau = c.step(y0, y0 - E, z, z)
+        assert c.integral[2] == pytest.approx(frozen - j * L * E, rel=1e-12), j
+        assert abs(tau[2]) < limit
+
+
+@pytest.mark.parametrize(
+    "key, value, says",
+    [
+        ("k_i", -1.0, r"control\.ctc\.k_i: must be >= 0"),
+        ("friction_width", 0.0, r"control\.ctc\.friction_width: must be > 0"),
+        ("friction_error", -0.5, r"control\.ctc\.friction_error: must be a finite number >= 0"),
+        ("friction_error", math.nan, r"control\.ctc\.friction_error"),
+        ("tau_max", 0.0, r"ctc: tau_max must be > 0"),
+    ],
+)
+def test_bad_options_are_refused(clean, key, value, says):
+    g = clean.gains
+    with pytest.raises(ValueError, match=says):
+        CTC(3, g.period, g.k_p, g.k_d, clean.robot.urdf, 2.88, 9.81, **{key: value})
+
+
+def test_on_puma_the_friction_feedforward_with_an_integral_beats_the_integral_alone():
+    """puma as shipped (stick-slip friction, quantized encoders, torque limits) at K_P = 2500,
+    K_D = 100 and k_i = 1e4 (Routh bound K_D K_P = 2.5e5): measured RMS 31, 65, 61 urad with
+    friction_error = 1 against 100, 234, 219 urad without, 3.2 to 3.6 times better on every
+    joint (friction_width 1e-3 rad/s, the default).  k_i = 0 with friction_error = 1 gives 34,
+    76, 72 urad; neither option, 438, 1039, 950 urad."""
+    gains = {"control.k_p": 2500.0, "control.k_d": 100.0, "control.ctc.k_i": 1e4}
+    rms = {
+        fe: simulate(
+            load_scenario("puma", {**gains, "control.ctc.friction_error": fe}), "ctc"
+        ).rms()
+        for fe in (0.0, 1.0)
+    }
+    assert np.all(rms[1.0] < rms[0.0]), rms
+    assert np.all(rms[1.0] < 0.5 * rms[0.0]), rms[1.0] / rms[0.0]

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from tdetsm_cli.controllers import Gains, TDEController
-from tdetsm_cli.laws import LAWS, asmc, ntsm, pid, spec, sta
+from tdetsm_cli.laws import LAWS, adrc, asmc, ntsm, pid, spec, sta
 
 L = 1e-3
 LAW_DIR = Path(__file__).resolve().parent.parent / "tdetsm_cli" / "laws"
@@ -77,10 +77,10 @@ def errors(seq):
 
 
 def test_every_module_declares_the_contract():
-    assert list(LAWS) == ["ntsm", "sta", "asmc", "pid"]
+    assert list(LAWS) == ["ntsm", "sta", "asmc", "pid", "adrc"]
     for name, mod in LAWS.items():
         assert name == mod.NAME and isinstance(mod.SUMMARY, str) and "\n" not in mod.SUMMARY
-        assert ("baseline" if name == "pid" else "tde") == mod.FAMILY
+        assert ("baseline" if name in ("pid", "adrc") else "tde") == mod.FAMILY
         assert set(mod.SHARED) <= {"m_bar", "k_p", "k_d", "beta", "gamma"}
         names = [g.name for g in mod.GAINS]
         assert len(set(names)) == len(names)
@@ -96,7 +96,7 @@ def test_first_sample_takes_none_or_tau0_alike():
     """tau_prev None (TDEController's convention) and tau0 (the driver's) give the same."""
     y, q_d, qd_d, qdd_d, _ = sequence(K=1)
     tau0 = np.array([1.5, -2.0])
-    for mod in (ntsm, sta, asmc, pid):
+    for mod in (ntsm, sta, asmc, pid, adrc):
         a, b = build(mod), build(mod)
         a.reset(y[0], tau0)
         b.reset(y[0], tau0)
@@ -347,6 +347,11 @@ def test_pid_defaults_from_the_shared_gains():
         (asmc, {"eps": 0.0}, "eps", "(0, inf)"),
         (asmc, {"mu": 0.0}, "mu", "(0, inf)"),
         (pid, {"k_i": -1.0}, "k_i", "[0, inf)"),
+        (adrc, {"omega_o": 0.0}, "omega_o", "(0, inf]"),
+        (adrc, {"omega_o": -50.0}, "omega_o", "(0, inf]"),
+        (adrc, {"omega_o": math.nan}, "omega_o", "(0, inf]"),
+        (adrc, {"omega_o": [100.0, 0.0]}, "omega_o", "on joint 2"),
+        (adrc, {"b0": 2.0}, "b0", "not a gain of this law"),
     ],
 )
 def test_bad_gains_name_their_key(mod, own, key, says):
@@ -379,7 +384,7 @@ def test_laws_load_no_model():
     modules that know a model."""
     code = (
         "import sys, tdetsm_cli.laws.ntsm, tdetsm_cli.laws.sta, tdetsm_cli.laws.asmc, "
-        "tdetsm_cli.laws.pid\n"
+        "tdetsm_cli.laws.pid, tdetsm_cli.laws.adrc\n"
         "bad = [m for m in sys.modules if m.split('.')[0] == 'pinocchio' or m in "
         "('tdetsm_cli.robots', 'tdetsm_cli.plant', 'tdetsm_cli.scenarios', "
         "'tdetsm_cli.simulation', 'tdetsm_cli.compiled')]\n"
@@ -391,7 +396,7 @@ def test_laws_load_no_model():
 
 def test_law_sources_import_only_what_a_model_free_law_may():
     allowed = {"__future__", "numpy", "math", "dataclasses", "tdetsm_cli.controllers"}
-    local = {"spec", "ntsm", "sta", "asmc", "pid"}
+    local = {"spec", "ntsm", "sta", "asmc", "pid", "adrc"}
     files = sorted(LAW_DIR.glob("*.py"))
     assert {f.stem for f in files} >= local | {"__init__"}
     for f in files:

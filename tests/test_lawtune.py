@@ -1,10 +1,11 @@
-"""Tuning any law with the same budget (lawtune.py) and the league (league.py)."""
+"""Tuning any law the same way (lawtune.py): every gain in the box, one budget, one optimizer,
+one set of limits; plug-ins' tunable declarations."""
 
 from __future__ import annotations
 
 import json
 import math
-import re
+import textwrap
 
 import numpy as np
 import pytest
@@ -12,72 +13,129 @@ from test_cli import tdetsm
 
 from tdetsm_cli import lawtune, load_scenario, registry, simulate
 from tdetsm_cli.errors import UserInputError
-from tdetsm_cli.league import league
 
-SHORT = {"run.duration": 0.5, "startup.hold": 0.1}  # sim-one: 5 s runs otherwise
+SHORT = {"run.duration": 0.5, "startup.hold": 0.1}  # sim-one: 10 s runs otherwise
+BUDGET = 8  # lawtune.MIN_BUDGET: the tests' searches; the shipped gains use 64
 
 
-@pytest.mark.parametrize("name", [n for n in registry.names() if registry.free_gains(n)])
-def test_the_search_points_stay_in_each_gains_box_and_start_at_the_scenario(name):
-    """Run 1 changes nothing; every other point scales a gain (or, "times", another gain) by
-    a factor in [a, b], its per-joint ratios kept, or sets it to one value in [a, b]."""
+@pytest.mark.parametrize("name", registry.names())
+def test_every_law_searches_the_shared_gains_its_equations_use_and_its_own(name):
+    """The box holds M_bar where the law uses it, K_P and K_D (as omega_n and zeta) where it
+    uses them, and its own searched gains; the keys it sets are registry.tuned_keys."""
     sc = load_scenario("sim-two")
-    budget = 16
-    trials = lawtune.candidates(sc, name, budget)
-    assert len(trials) == budget and trials[0] == {}
-    prefix = f"control.{name}." if registry.is_law(name) else "control."
-    for over in trials[1:]:
-        for g in registry.free_gains(name):
-            kind, *of, a, b = g.search
-            value = np.atleast_1d(over[prefix + g.name])
-            if kind in ("scale", "times"):
-                factor = value / lawtune._start(sc, name, of[0] if of else g.name)
-                assert np.allclose(factor, factor[0], rtol=1e-12)  # the ratios kept
-                assert a * (1 - 1e-12) <= factor[0] <= b * (1 + 1e-12), (g.name, factor)
+    box = lawtune.builtin_box(sc, name)
+    names = {d.name for d in box.dims}
+    shared = set(registry.searched_shared(name))
+    assert ("m_bar" in names) == ("m_bar" in shared)
+    assert ({"omega_n", "zeta"} <= names) == ("k_p" in shared)
+    assert {g.name for g in registry.free_gains(name)} <= names
+    over = box.overrides(np.full(len(box.dims), 0.5), sc.n)
+    assert set(over) == registry.tuned_keys(name)
+    if name in ("hsia", "tsm", "ctc", "adrc"):  # the shared bandwidth of every such law
+        assert {"control.k_p", "control.k_d"} <= set(over)
+
+
+@pytest.mark.parametrize("name", ["tsm", "ntsm", "asmc", "pid", "ctc"])
+def test_the_points_stay_in_the_box_and_k_p_k_d_come_from_omega_and_zeta(name):
+    """Each coordinate maps [0, 1] onto its bounds: relative gains keep the scenario's
+    per-joint ratios, K_P = omega_n^2 and K_D = 2 zeta omega_n with omega_n / sqrt(K_P_0) in
+    [0.5, 8] and zeta in [0.5, 1.5]; the start's coordinates map back to the start."""
+    sc = load_scenario("sim-two", {"control.m_bar": [0.4, 0.1]})
+    box = lawtune.builtin_box(sc, name)
+    rng = np.random.default_rng(0)
+    for u in rng.random((20, len(box.dims))):
+        over = box.overrides(u, sc.n)
+        for d, x in zip(box.dims, u, strict=True):
+            if d.name in ("omega_n", "zeta"):
+                continue
+            value = np.atleast_1d(over[d.key])
+            if d.relative:
+                base = box.start[d.of] if d.of else box.start[d.name]
+                factor = value / base
+                assert np.allclose(factor, factor[0], rtol=1e-12)
+                assert d.lo * (1 - 1e-12) <= factor[0] <= d.hi * (1 + 1e-12)
             else:
-                assert np.all(value == value[0]) and a <= value[0] <= b, (g.name, value)
-    assert lawtune.candidates(sc, name, budget) == trials  # the same points every time
+                assert np.all(value == value[0]) and d.lo <= value[0] <= d.hi
+            assert d.unit(d.factor(float(x))) == pytest.approx(x, abs=1e-12)
+        if "control.k_p" in over:
+            w = np.sqrt(over["control.k_p"])
+            zeta = np.array(over["control.k_d"]) / (2 * w)
+            assert np.all((w >= 0.5 * 10 - 1e-9) & (w <= 8 * 10 + 1e-9))
+            assert np.allclose(zeta, zeta[0]) and 0.5 - 1e-12 <= zeta[0] <= 1.5 + 1e-12
+    at_start = box.overrides(box.start_unit(), sc.n)
+    for d in box.dims:
+        if d.relative and d.of is None and d.name not in ("omega_n", "zeta"):
+            np.testing.assert_allclose(at_start[d.key], box.start[d.name], rtol=1e-12)
 
 
-def test_tuning_is_deterministic_and_never_worse_than_its_start(tmp_path):
-    """The same budget gives the same trials, bit for bit; the best feasible run is at most
-    the start's cost when the start is feasible; the written file loads with those gains."""
-    a = lawtune.tune_law("sim-one", "ntsm", 6, SHORT)
-    b = lawtune.tune_law("sim-one", "ntsm", 6, SHORT)
-    assert a["trials"] == b["trials"] and a["best"] == b["best"]
-    assert len(a["trials"]) == 6 and a["trials"][0]["overrides"] == {}
-    if a["trials"][0]["feasible"]:
-        assert a["best_cost"] <= a["start_cost"]
-    assert a["trials"][a["best_run"] - 1]["feasible"] or a["best_run"] == 1
-    path = tmp_path / "tuned.toml"
+@pytest.fixture(scope="module")
+def tuned():
+    """tsm tuned on a short sim-one, both methods, one worker and two."""
+    return {
+        (method, threads): lawtune.tune_law(
+            "sim-one", "tsm", 16, SHORT, threads=threads, method=method
+        )
+        for method in lawtune.METHODS
+        for threads in (1, 2)
+    }
+
+
+def test_the_same_budget_gives_the_same_trials_bit_for_bit_on_any_number_of_workers(tuned):
+    for method in lawtune.METHODS:
+        one, two = tuned[(method, 1)], tuned[(method, 2)]
+        assert json.dumps(one["trials"]) == json.dumps(two["trials"])
+        assert one["best"] == two["best"] and one["runs"] == 16
+
+
+def test_the_optimizer_shares_the_start_and_the_first_sobol_points_then_refines(tuned):
+    """sobol-nm spends half the budget on the start and the first Sobol points, the same as
+    sobol's, then Nelder-Mead; both runs count the whole budget."""
+    nm, sobol = tuned[("sobol-nm", 1)]["trials"], tuned[("sobol", 1)]["trials"]
+    assert len(nm) == len(sobol) == 16
+    assert nm[:8] == sobol[:8] and nm[0]["phase"] == "start" and nm[0]["overrides"] == {}
+    assert {t["phase"] for t in nm[8:]} <= {"nm", "sobol"} and nm[8]["phase"] == "nm"
+
+
+def test_every_trial_is_judged_by_the_stated_limits_and_its_cost_is_rms_over_hsias(tuned):
+    """Recomputed from its own run: cost = mean over the columns of RMS / Hsia's; feasible
+    iff it finished, saturated on at most 1 % of the samples on every joint and chattered
+    at most 2 x the proposed law (13) at the scenario's gains; the winner is the cheapest
+    feasible trial."""
+    rep = tuned[("sobol-nm", 1)]
+    sc = load_scenario("sim-one", SHORT)
+    ref = simulate(sc, "hsia").rms()
+    bound = lawtune.CHATTER * simulate(sc, "tsm").chattering()
+    for trial in rep["trials"][::3]:
+        run = simulate(load_scenario("sim-one", {**SHORT, **trial["overrides"]}), "tsm")
+        assert trial["cost"] == pytest.approx(float(np.mean(run.rms() / ref)), rel=1e-12)
+        ok = np.all(run.saturated_share() <= lawtune.SATURATED_SHARE) and np.all(
+            run.chattering() <= bound
+        )
+        assert trial["feasible"] == bool(ok), trial
+    feasible = [t["cost"] for t in rep["trials"] if t["feasible"]]
+    assert rep["best_cost"] == min(feasible)
+    assert rep["trials"][rep["best_run"] - 1]["feasible"]
+
+
+def test_the_tuned_gains_load_and_write_as_a_scenario(tmp_path):
     out = tdetsm(
-        "tune", "sim-one", "-c", "ntsm", "--budget", "6", "--write", str(path), "--json",
-        cwd=tmp_path,
+        "tune", "sim-one", "-c", "ntsm", "--budget", "8", "--write", "t.toml", "--json",
+        "--duration", "0.5", cwd=tmp_path,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
     rep = json.loads(out.stdout)
-    sc = load_scenario(path)
-    for key, values in rep["gains"].items():
-        assert np.allclose(sc.laws["ntsm"][key], values, rtol=1e-5)  # 6 digits in the file
-
-
-def test_the_cost_is_the_rms_over_hsias(tmp_path):
-    """A trial's cost, recomputed from its own runs: mean over the columns of RMS / Hsia's."""
-    rep = lawtune.tune_law("sim-one", "jin", 3, SHORT)
-    sc = load_scenario("sim-one", SHORT)
-    ref = simulate(sc, "hsia").rms()
-    for trial in rep["trials"]:
-        run = simulate(load_scenario("sim-one", {**SHORT, **trial["overrides"]}), "jin")
-        assert trial["cost"] == pytest.approx(float(np.mean(run.rms() / ref)), rel=1e-12)
+    sc = load_scenario(tmp_path / "t.toml")
+    for key, value in rep["gains"].items():
+        *_, gain = key.split(".")
+        got = sc.laws["ntsm"][gain] if key.startswith("control.ntsm.") else getattr(sc.gains, gain)
+        np.testing.assert_allclose(got, value, rtol=1e-5)  # 6 digits in the file
 
 
 @pytest.mark.parametrize(
     "args, says",
     [
-        (("--controller", "ntsm", "--budget", "3"), "--budget 3: ntsm has 4 free gain(s)"),
-        (("--controller", "pid", "--budget", "2"), "--budget 2: pid has 3 free gain(s)"),
-        (("--controller", "nope"), "--controller 'nope': a built-in law, one of"),
-        (("--controller", "ntsm", "--budget", "0"), "Invalid value for '--budget'"),
+        (("--controller", "ntsm", "--budget", "3"), "--budget 3: give from 8 to 4096 runs"),
+        (("--controller", "nope"), "--controller 'nope': a built-in law"),
         (("--controller", "ntsm", "--write", "x.txt"), "--write x.txt: a scenario file ends"),
     ],
 )
@@ -88,138 +146,97 @@ def test_bad_tuning_requests_are_one_line_before_anything_runs(tmp_path, args, s
     assert list(tmp_path.iterdir()) == []
 
 
-def test_the_league_normalizes_by_the_proposed_law_and_averages_over_seeds():
-    """On sim-two (noisy: 2 seeds here) each row's mean and std are those of the seeds' own
-    runs; tsm's normalized RMS is 1 exactly; the rank is sorted by the mean normalized RMS."""
-    rep = league(["sim-two"], seeds=2, threads=2)
-    (table,) = rep["scenarios"]
-    assert table["seeds"] == [1, 2]
-    rows = {r["key"]: r for r in table["rows"]}
-    assert {r["controller"] for r in table["rows"]} == set(registry.names())
-    assert rows["tsm"]["normalized"] == 1.0 and rows["tsm"]["gains"] == "paper"
-    league_gains = load_scenario("sim-two").league
-    assert set(league_gains) >= {"jin", "smc", "tsm"}  # the family, tuned too (shipped)
-    tuned = rows["tsm, tuned"]
-    assert tuned["gains"] == "tuned" and tuned["label"] == "proposed (13), tuned"
-    at = load_scenario("sim-two", league_gains["tsm"])
-    runs = [simulate(at, "tsm", seed=s).rms() * 1e3 * 180 / math.pi for s in (1, 2)]
-    np.testing.assert_allclose(tuned["rms_mean"], np.mean(runs, axis=0), rtol=1e-12)
-    sc = load_scenario("sim-two")
-    runs = [simulate(sc, "sta", seed=s).rms() * 1e3 * 180 / math.pi for s in (1, 2)]
-    np.testing.assert_allclose(rows["sta"]["rms_mean"], np.mean(runs, axis=0), rtol=1e-12)
-    np.testing.assert_allclose(rows["sta"]["rms_std"], np.std(runs, axis=0, ddof=1), rtol=1e-9)
-    means = [r["mean_normalized"] for r in rep["rank"]]
-    assert means == sorted(means) and [r["rank"] for r in rep["rank"]] == list(
-        range(1, len(means) + 1)
-    )
-    assert all(r["diverged_on"] == [] for r in rep["rank"])
-
-
-def test_the_league_command_prints_a_table_per_scenario_and_the_rank(tmp_path):
-    out = tdetsm("league", "sim-one", "scara-circle", cwd=tmp_path)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.count("┏") == 3  # two scenarios and the rank
-    rep = json.loads(tdetsm("league", "sim-one", "--json", cwd=tmp_path).stdout)
-    assert [t["scenario"] for t in rep["scenarios"]] == ["sim-one"]
-    assert {r["controller"] for r in rep["rank"]} == set(registry.names())
-    bad = tdetsm("league", "nope", cwd=tmp_path)
-    assert bad.returncode == 2 and "league nope: a scenario" in bad.stderr
-
-
-@pytest.mark.parametrize(
-    "table, rule",
-    [
-        ("[league]\nhsia = { beta = 1.0 }", "league.hsia: not a member of the paper's family"),
-        ("[league]\nntsm = { k = 1.0 }", "league.ntsm: not a member"),
-        ("[league]\ntsm = 3.0", "league.tsm: must be a table of tsm's gains"),
-        ("[league]\ntsm = { gamma = 1.5 }", "league.tsm.gamma: must be a number in [0, 1]"),
-        ("[league]\njin = { gamma = 0.5 }", "league.jin.gamma: not a gain of this law"),
-    ],
-)
-def test_a_bad_league_table_is_refused_naming_the_key(tmp_path, table, rule):
-    (tmp_path / "s.toml").write_text(f'extends = "sim-two"\n{table}\n')
-    with pytest.raises(UserInputError, match=re.escape(rule)):
-        load_scenario(tmp_path / "s.toml")
-
-
 DIVERGES = "[run]\nduration = 0.2\n[startup]\nhold = 0.0\n"
 
 
-def test_a_law_that_diverges_ranks_below_every_law_that_does_not_and_json_is_strict(tmp_path):
-    """A row that diverged ranks last whatever its other scenarios; where the reference
-    (13) diverges, no row of that scenario is normalized (a warning says so); --json is
-    strict JSON (null, never Infinity); two files of one name are told apart by path."""
-    (tmp_path / "ok.toml").write_text(f'extends = "sim-two"\n{DIVERGES}')
-    (tmp_path / "bad.toml").write_text(
-        f'extends = "sim-two"\n{DIVERGES}[league]\ntsm = {{ beta = 1e12, gamma = 0.4 }}\n'
-    )
-    (tmp_path / "ref.toml").write_text(f'extends = "sim-two"\n{DIVERGES}[control]\nbeta = 1e12\n')
-    out = tdetsm("league", "ok.toml", "bad.toml", "ref.toml", "--seeds", "1", "--json",
+def test_writing_the_tuned_gains_never_overwrites_the_tuned_file(tmp_path):
+    (tmp_path / "s.toml").write_text(f'extends = "sim-one"\n{DIVERGES}')
+    before = (tmp_path / "s.toml").read_text()
+    out = tdetsm("tune", "s.toml", "-c", "jin", "--budget", "8", "--write", "s.toml",
                  cwd=tmp_path)  # fmt: skip
-    assert out.returncode == 0, out.stderr
-    rep = json.loads(out.stdout, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
-    labels = [t["scenario"] for t in rep["scenarios"]]
-    assert len(set(labels)) == 3 and all(label.endswith(".toml") for label in labels)
-    assert [t["reference_finished"] for t in rep["scenarios"]] == [True, True, False]
-    assert "ref.toml the proposed law (13), the reference, diverged" in out.stderr.replace(
-        ": the proposed", " the proposed"
-    )
-    rank = {r["key"]: r for r in rep["rank"]}
-    tuned = rank["tsm, tuned"]
-    assert tuned["diverged_on"] == [labels[1]]
-    clean = [r for r in rep["rank"] if not r["diverged_on"]]
-    assert clean and max(r["rank"] for r in clean) < tuned["rank"]
-    assert all(r["normalized"] is None for r in rep["scenarios"][2]["rows"])
-
-
-def test_tuning_where_every_run_diverges_is_exit_1_and_writes_nothing(tmp_path):
-    (tmp_path / "s.toml").write_text(f'extends = "sim-two"\n{DIVERGES}[control.ntsm]\nb = 1e308\n')
-    out = tdetsm("tune", "s.toml", "-c", "ntsm", "--budget", "4", "--write", "t.toml",
-                 "--json", cwd=tmp_path)  # fmt: skip
-    assert out.returncode == 1 and out.stdout == "" and len(out.stderr.splitlines()) == 1
-    assert "every one of the 4 runs diverged" in out.stderr
-    assert not (tmp_path / "t.toml").exists()
-
-
-def test_writing_the_tuned_gains_never_overwrites_the_tuned_file_and_escapes_its_path(tmp_path):
-    folder = tmp_path / 'we"ird\\x'
-    folder.mkdir()
-    (folder / "s.toml").write_text(f'extends = "sim-one"\n{DIVERGES}')
-    before = (folder / "s.toml").read_text()
-    out = tdetsm("tune", "s.toml", "-c", "jin", "--budget", "2", "--write", "s.toml",
-                 cwd=folder)  # fmt: skip
     assert out.returncode == 2 and "is the scenario being tuned" in out.stderr
-    assert (folder / "s.toml").read_text() == before
-    out = tdetsm("tune", "s.toml", "-c", "jin", "--budget", "2", "--write", "t.toml",
-                 cwd=folder)  # fmt: skip
-    assert out.returncode == 0, out.stderr
-    sc = load_scenario(folder / "t.toml")  # the quote and the backslash survive
-    assert sc.duration == 0.2
+    assert (tmp_path / "s.toml").read_text() == before
 
 
-def test_a_law_without_free_gains_runs_once_whatever_the_budget(tmp_path):
-    rep = lawtune.tune_law("sim-one", "hsia", 32, SHORT)
-    assert rep["runs"] == 1 and len(rep["trials"]) == 1 and rep["free"] == []
+PLUGIN = textwrap.dedent(
+    '''
+    import numpy as np
+
+    class PD:
+        """tau = k (q_d - y) + c (qd_d - (y - y_prev) / L): a plain PD, N m."""
+
+        TUNABLE = {
+            "k": {"default": 50.0, "bounds": [5.0, 5000.0], "scale": "log"},
+            "c": {"default": 5.0, "bounds": [0.5, 200.0], "scale": "log"},
+        }
+
+        def __init__(self, n, period, k=50.0, c=5.0):
+            self.L, self.k, self.c = period, k, c
+
+        def reset(self, y0, tau0):
+            self.y1 = np.array(y0, dtype=float)
+
+        def step(self, y, q_d, qd_d, qdd_d, tau_prev):
+            v = (y - self.y1) / self.L
+            self.y1 = np.array(y, dtype=float)
+            return self.k * (q_d - y) + self.c * (qd_d - v)
+    '''
+)
 
 
-def test_a_robot_target_tunes_the_track_scenario_on_it(tmp_path):
-    out = tdetsm("tune", "planar_2dof", "-c", "jin", "--budget", "2", "--json", cwd=tmp_path,
-                 env={})  # fmt: skip
-    assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)["scenario"] == "track"
+def test_a_plugin_is_tuned_from_its_tunable_declaration(tmp_path):
+    """Run 1 is the declared defaults; every point sets control.options.k, .c inside the
+    bounds; the tuning beats the defaults."""
+    (tmp_path / "pd.py").write_text(PLUGIN)
+    spec = f"{tmp_path / 'pd.py'}:PD"
+    rep = lawtune.tune_law("sim-one", spec, 8, SHORT, threads=1)
+    assert rep["trials"][0]["overrides"] == {"control.options.k": 50.0, "control.options.c": 5.0}
+    for t in rep["trials"]:
+        assert 5.0 <= t["overrides"]["control.options.k"] <= 5000.0
+        assert 0.5 <= t["overrides"]["control.options.c"] <= 200.0
+    assert rep["best_cost"] < rep["start_cost"]
 
 
-@pytest.mark.parametrize("value", ['["4", "4.5"]', "[true, false]", "[1.0, [2.0]]", '"5"'])
-def test_a_gain_list_of_anything_but_numbers_is_refused(tmp_path, value):
-    (tmp_path / "s.toml").write_text(f'extends = "sim-two"\n[control.ntsm]\np = {value}\n')
-    with pytest.raises(UserInputError, match=r"control\.ntsm\.p: must be a number"):
-        load_scenario(tmp_path / "s.toml")
+@pytest.mark.parametrize(
+    "table, says",
+    [
+        ("[tunable.k]\nbounds = [5.0, 1.0]", "tunable.k.bounds: needs lo < hi"),
+        ("[tunable.k]\nbounds = [1.0, inf]", "tunable.k.bounds: must be finite"),
+        ("[tunable.k]\nbounds = [0.0, 1.0]\nscale = 'log'", "a log scale needs lo > 0"),
+        ("[tunable.k]\nbounds = [1.0]", "tunable.k.bounds: must be [lo, hi]"),
+        ("[tunable.k]\nbounds = [1.0, 2.0]\nscale = 'cubic'", "tunable.k.scale: 'log' or"),
+        ("[tunable.k]\nbounds = [1.0, 2.0]\nstep = 1", "tunable.k.step: not a key"),
+        ("[tunable.k]\nbounds = [1.0, 2.0]\nrelative = true", "tunable.k.relative: only for"),
+        ("[tunable.k]\nbounds = [1.0, 2.0]\ndefault = 'x'", "tunable.k.default: must be"),
+        ("[tune.k]\nbounds = [1.0, 2.0]", "has [tunable.NAME] tables and nothing else"),
+        ("[tunable]\nk = 3", "tunable.k: must be a table"),
+    ],
+)
+def test_a_bad_tunable_file_is_one_line_naming_its_key_and_nothing_runs(tmp_path, table, says):
+    (tmp_path / "pd.py").write_text(PLUGIN)
+    (tmp_path / "box.toml").write_text(table + "\n")
+    out = tdetsm("league", "sim-one", "-c", "pd.py:PD", "--tunable", "box.toml", cwd=tmp_path)
+    assert out.returncode == 2 and out.stdout == "" and len(out.stderr.splitlines()) == 1
+    assert says in out.stderr and "box.toml" in out.stderr, out.stderr
 
 
-def test_ntsms_search_keeps_p_over_q_inside_its_bounds_whatever_q():
-    """p is searched as q x [1.1, 1.9]: with q = 5 every point is a law ntsm takes."""
-    sc = load_scenario("sim-two", {"control.ntsm.q": 5.0, "control.ntsm.p": 7.5})
-    for over in lawtune.candidates(sc, "ntsm", 16)[1:]:
-        ratio = np.array(over["control.ntsm.p"]) / 5.0
-        assert np.all((ratio >= 1.1) & (ratio <= 1.9))
-        load_scenario("sim-two", {"control.ntsm.q": 5.0, **over})  # accepted
+def test_a_plugin_without_tunable_gains_is_told_to_give_a_file(tmp_path):
+    (tmp_path / "pd.py").write_text(PLUGIN.replace("TUNABLE =", "NOT_TUNABLE ="))
+    out = tdetsm("league", "sim-one", "-c", "pd.py:PD", cwd=tmp_path)
+    assert out.returncode == 2 and "declares no TUNABLE gains" in out.stderr
+
+
+def test_a_plugins_bad_declaration_names_the_class(tmp_path):
+    (tmp_path / "pd.py").write_text(PLUGIN.replace("[5.0, 5000.0]", '[5.0, float("nan")]'))
+    with pytest.raises(UserInputError, match=r"pd\.py:PD: TUNABLE\.k\.bounds: must be finite"):
+        lawtune.check_plugin("sim-one", f"{tmp_path / 'pd.py'}:PD", None, "")
+
+
+def test_nelder_mead_finds_no_worse_than_its_start_point():
+    """The refinement starts from the best of the first half: the best over the whole budget
+    is at most the best of the first half (a property of keeping every trial)."""
+    rep = lawtune.tune_law("sim-one", "jin", 12, SHORT, threads=1)
+    first = [t["cost"] for t in rep["trials"][:6] if t["feasible"]]
+    if first:
+        assert rep["best_cost"] <= min(first)
+    assert math.isfinite(rep["best_cost"])

@@ -18,14 +18,15 @@ from tdetsm_cli.robots import known_robots
 PAPER_SCENARIOS = ("sim-one", "sim-two", "scara-circle", "scara-chaotic", "puma")
 LAWS = tuple(n for n in registry.names() if registry.is_law(n))
 MODEL_FREE = tuple(n for n in LAWS if registry.family(n) != "model-based")
+MODEL_BASED = tuple(n for n in LAWS if registry.family(n) == "model-based")
 
 
-def test_the_registry_holds_the_paper_family_the_laws_and_one_model_based_baseline():
+def test_the_registry_holds_the_paper_family_the_laws_and_the_model_based_baselines():
     assert registry.names()[:5] == ("hsia", "jin", "smc", "tsm", "tsm-lpf")
-    assert set(LAWS) == {"ntsm", "sta", "asmc", "pid", "ctc"}
-    assert [n for n in LAWS if registry.family(n) == "model-based"] == ["ctc"]
+    assert set(LAWS) == {"ntsm", "sta", "asmc", "pid", "adrc", "ctc", "slotine-li"}
+    assert MODEL_BASED == ("ctc", "slotine-li")
     assert {registry.family(n) for n in MODEL_FREE} == {"tde", "baseline"}
-    assert registry.family("pid") == "baseline"
+    assert registry.family("pid") == registry.family("adrc") == "baseline"
     for name in registry.names():  # every row has a label and `tdetsm list` a line
         assert registry.LABELS[name] and registry.summary(name)
 
@@ -49,11 +50,19 @@ def test_every_model_free_law_is_built_from_numbers_alone_on_every_robot(robot, 
         assert result.engine == "compiled-plant" and np.all(np.isfinite(result.q)), name
 
 
-def test_the_model_based_baseline_alone_loads_a_model():
-    """ctc is the one law whose module needs Pinocchio; every other law's source names none."""
-    import tdetsm_cli.baselines.ctc as ctc
+def test_the_model_based_baselines_alone_load_a_model():
+    """The model-based baselines are the laws whose modules need Pinocchio: each, built for a
+    scenario, holds a model of its own loaded from the URDF (never the plant's object), and
+    lives in baselines/; every other law's source names none."""
+    import pinocchio as pin
 
-    assert "load_robot" in inspect.getsource(ctc)
+    sc = load_scenario("puma", {"run.duration": 0.01, "startup.hold": 0.0})
+    for name in MODEL_BASED:
+        module = registry._modules()[name]
+        assert module.__name__.startswith("tdetsm_cli.baselines."), name
+        law = registry.build(name, sc)
+        assert isinstance(law.model, pin.Model) and law.model is not sc.robot.model, name
+        assert law.model.nv == sc.n and list(law.model.names) == list(sc.robot.model.names)
     for name in MODEL_FREE:
         source = inspect.getsource(registry._modules()[name])
         assert "pinocchio" not in source.replace("no pinocchio", "").replace("never pinocchio", "")
@@ -73,11 +82,12 @@ def test_every_law_runs_every_paper_scenario_at_its_shipped_gains(law, scenario)
 
 
 def test_compare_runs_every_law_in_one_table(tmp_path):
-    """The issue's command: one table, seven rows, each law under its label, every row ok."""
-    names = "hsia,tsm,ntsm,sta,asmc,pid,ctc"
+    """The issue's command: one table of RMS and one of the other metrics, nine rows each,
+    each law under its label, every row ok and carrying every metric."""
+    names = "hsia,tsm,ntsm,sta,asmc,pid,adrc,ctc,slotine-li"
     out = tdetsm("compare", "puma", "--controllers", names, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.count("┏") == 1  # one table
+    assert out.stdout.count("┏") == 2  # the RMS, the other metrics
     for name in names.split(","):
         assert registry.LABELS[name] in out.stdout, name
     rep = json.loads(
@@ -85,6 +95,12 @@ def test_compare_runs_every_law_in_one_table(tmp_path):
     )
     assert [r["controller"] for r in rep["rows"]] == names.split(",")
     assert all(r["status"] == "ok" for r in rep["rows"])
+    sc = load_scenario("puma")
+    for row in rep["rows"]:
+        assert len(row["rms"]) == len(row["max"]) == 3 and len(row["tau_rms"]) == sc.n
+        assert all(0.0 <= x <= 1.0 for x in row["saturated_share"])
+        assert all(x >= 0.0 for x in row["chattering"])
+        assert all(m >= r for m, r in zip(row["max"], row["rms"], strict=True))  # max >= rms
 
 
 @pytest.mark.parametrize(
@@ -97,8 +113,19 @@ def test_compare_runs_every_law_in_one_table(tmp_path):
         ("[control.sta]\nk1 = -1.0", "control.sta.k1", "got -1"),
         ("[control.asmc]\nmu = -1.0", "control.asmc.mu", "got -1"),
         ("[control.pid]\nk_i = -5.0", "control.pid.k_i", "got -5"),
+        ("[control.adrc]\nomega_o = 0.0", "control.adrc.omega_o", "in (0, inf]"),
+        ("[control.adrc]\nomega_o = nan", "control.adrc.omega_o", "got nan"),
+        ("[control.adrc]\nomega_o = -100.0", "control.adrc.omega_o", "got -100"),
         ("[control.ctc]\nmodel_error = 0.0", "control.ctc.model_error", "in (0, inf)"),
         ("[control.ctc]\nmodel_error = -1.0", "control.ctc.model_error", "in (0, inf)"),
+        ("[control.ctc]\nk_i = -1.0", "control.ctc.k_i", "in [0, inf)"),
+        ("[control.ctc]\nfriction_error = -1.0", "control.ctc.friction_error", "in [0, inf)"),
+        ("[control.ctc]\nfriction_width = 0.0", "control.ctc.friction_width", "in (0, inf)"),
+        ("[control.slotine-li]\nadapt = -1.0", "control.slotine-li.adapt", "in [0, inf)"),
+        ("[control.slotine-li]\nmodel_error = 0.0", "control.slotine-li.model_error", "(0, inf)"),
+        ("[control.slotine-li]\nfriction = 0.5", "control.slotine-li.friction", "whole number"),
+        ("[control.slotine-li]\nfriction = 2", "control.slotine-li.friction", "in [0, 1]"),
+        ("[control.slotine-li]\nfriction_width = [1.0]", "slotine-li.friction_width", "list of 2"),
         ("[control]\npid = 5.0", "control.pid", "must be a table of pid's gains"),
         ("[control.pid]\nk_p = [1.0, 2.0, 3.0]", "control.pid.k_p", "a list of 2"),
     ],

@@ -23,6 +23,18 @@ import numpy as np
 
 
 class BoundaryLayerTDE:
+    # What `tdetsm league -c` and `tdetsm tune -c` may tune, and within what: a [control]
+    # gain with relative = true is the scenario's value times a factor in the bounds (its
+    # per-joint ratios kept); any other name is a [control.options] value, one for every
+    # joint.  scale: "log" (the bounds' ratio matters) or "linear".
+    TUNABLE = {
+        "m_bar": {"bounds": [0.2, 5.0], "scale": "log", "relative": True},
+        "k_p": {"bounds": [0.25, 64.0], "scale": "log", "relative": True},
+        "k_d": {"bounds": [0.5, 8.0], "scale": "log", "relative": True},
+        "beta": {"bounds": [0.1, 10.0], "scale": "log", "relative": True},
+        "phi": {"bounds": [1e-4, 0.1], "scale": "log", "default": 0.01},
+    }
+
     def __init__(self, n, period, m_bar, k_p, k_d, beta, phi=0.01):
         if not np.all(np.asarray(phi) > 0):
             raise ValueError(f"phi must be > 0, got {phi}")

@@ -8,13 +8,14 @@ are kept in this package, apart from the model-free family, so that the boundary
 strict for every other law.
 
 ``BASELINES`` maps each baseline's name to its module (``NAME``, ``SUMMARY``, ``FAMILY`` and
-its controller class).
+its controller class), in the order ctc (computed torque, ``ctc.CTC``), slotine-li (Slotine
+and Li's adaptive law, ``slotine_li.SlotineLi``).
 """
 
 from __future__ import annotations
 
-from . import ctc
+from . import ctc, slotine_li
 
-BASELINES = {"ctc": ctc}
+BASELINES = {m.NAME: m for m in (ctc, slotine_li)}
 
-__all__ = ["BASELINES", "ctc"]
+__all__ = ["BASELINES", "ctc", "slotine_li"]

@@ -11,6 +11,10 @@ Each module here is model-free: it imports numpy, math, dataclasses and ``.spec`
                         the scenario's common [control] gains it uses, from ("m_bar", "k_p",
                         "k_d", "beta", "gamma"): M_bar kg m^2, K_P 1/s^2, K_D 1/s, as (n,)
                         arrays
+    TUNED_SHARED: tuple[str, ...]  (optional; default SHARED)
+                        the shared gains its equations use, which the tuner (lawtune.py)
+                        searches; a shared gain that only sets the defaults of its own gains
+                        (ntsm's K_P sets b and k) is left out
     GAINS: tuple[spec.Gain, ...]
                         its own gains, given in the scenario's table [control.NAME]
                         (e.g. ``[control.ntsm] p = 5, q = 3``); ``spec.check`` checks a table
@@ -30,8 +34,9 @@ Each module here is model-free: it imports numpy, math, dataclasses and ``.spec`
                         built-in TDEController's), both meaning the start-up torque tau0
 
 After each ``step`` a Law has, as n floats, those of ``n_hat`` (the TDE estimate
-tau_{t-L} - M_bar qdd_{t-L}), ``injection``, ``correction`` and ``s`` (its sliding variable)
-that mean something for it, and its own (asmc: ``K``; sta: ``w``; pid: ``i_term``).
+tau_{t-L} - M_bar qdd_{t-L}; adrc: its observer's -M_bar z3 in that place), ``injection``,
+``correction`` and ``s`` (its sliding variable) that mean something for it, and its own (asmc:
+``K``; sta: ``w``; pid: ``i_term``; adrc: ``z1``, ``z2``, ``z3``).
 
 Conventions (those of TDEController, controllers.py): e = q_d - y; e_dot = qd_d -
 (y_t - y_{t-L}) / L; qdd_{t-L} = (y_t - 2 y_{t-L} + y_{t-2L}) / L^2 (14); before the first
@@ -39,11 +44,11 @@ sample the arm is at rest at y_0 (y_{t-L} = y_{t-2L} = y_0) and tau_{t-L} = tau0
 is diagonal, computed joint by joint on Python floats.  sig(x)^a = |x|^a sgn(x) with
 sgn(0) = 0, so sig(0)^a = 0 for every a >= 0, and nothing is divided.
 
-``LAWS`` maps each NAME to its module, in the order ntsm, sta, asmc, pid.
+``LAWS`` maps each NAME to its module, in the order ntsm, sta, asmc, pid, adrc.
 """
 
 from __future__ import annotations
 
-from . import asmc, ntsm, pid, sta
+from . import adrc, asmc, ntsm, pid, sta
 
-LAWS = {m.NAME: m for m in (ntsm, sta, asmc, pid)}
+LAWS = {m.NAME: m for m in (ntsm, sta, asmc, pid, adrc)}

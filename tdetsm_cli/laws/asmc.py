@@ -56,6 +56,7 @@ NAME = "asmc"
 SUMMARY = "TDE + sliding mode with an adaptive switching gain (Plestan et al. 2010; Baek 2016)"
 FAMILY = "tde"
 SHARED = ("m_bar", "k_p", "k_d", "beta", "gamma")
+TUNED_SHARED = ("m_bar", "k_p", "k_d", "gamma")  # beta only sets the default of k0
 POSITIVE = (0.0, True, INF, True)  # (0, inf)
 GAINS = (
     Gain(

@@ -56,6 +56,7 @@ NAME = "ntsm"
 SUMMARY = "TDE + nonsingular terminal sliding mode (Feng et al. 2002; Jin et al. 2009)"
 FAMILY = "tde"
 SHARED = ("m_bar", "k_p")
+TUNED_SHARED = ("m_bar",)  # K_P only sets the defaults of b and k (tuned themselves)
 POSITIVE = (0.0, True, INF, True)  # (0, inf)
 GAINS = (
     Gain(
@@ -64,7 +65,7 @@ GAINS = (
         "Surface gain b of s = e + sig(e_dot)^(p/q) / b, in (0, inf); default sqrt(K_P).",
         None,
         POSITIVE,
-        search=("scale", 0.2, 5.0),
+        search=("scale", 0.5, 8.0),  # as omega_n: b ~ sqrt(K_P)
     ),
     Gain(
         "p",
@@ -81,7 +82,7 @@ GAINS = (
         "Reaching gain k of k sig(s)^rho, in [0, inf); default K_P.",
         None,
         (0.0, False, INF, True),
-        search=("scale", 0.1, 10.0),
+        search=("scale", 0.25, 64.0),  # as omega_n^2: k ~ K_P
     ),
     Gain(
         "rho",

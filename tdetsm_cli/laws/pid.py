@@ -51,6 +51,7 @@ NAME = "pid"
 SUMMARY = "independent-joint PID with clamping anti-windup (a baseline outside the TDE family)"
 FAMILY = "baseline"
 SHARED = ("m_bar", "k_p", "k_d")
+TUNED_SHARED = ()  # the shared gains only set the defaults of its own (tuned themselves)
 NONNEGATIVE = (0.0, False, INF, True)  # [0, inf)
 INERTIA_RATIO = 10.0  # the defaults' M / M_bar (module docstring)
 GAINS = (
@@ -60,7 +61,7 @@ GAINS = (
         "Proportional gain, [0, inf); default 10 M_bar K_P.",
         None,
         NONNEGATIVE,
-        search=("scale", 0.2, 5.0),
+        search=("scale", 0.25, 64.0),  # as omega_n^2
     ),
     Gain(
         "k_i",
@@ -68,7 +69,7 @@ GAINS = (
         "Integral gain, [0, inf); default k_p sqrt(K_P) / 2.",
         None,
         NONNEGATIVE,
-        search=("scale", 0.1, 10.0),
+        search=("scale", 0.1, 100.0),
     ),
     Gain(
         "k_d",
@@ -76,7 +77,7 @@ GAINS = (
         "Derivative gain, [0, inf); default 10 M_bar K_D.",
         None,
         NONNEGATIVE,
-        search=("scale", 0.2, 5.0),
+        search=("scale", 0.5, 8.0),  # as omega_n
     ),
 )
 

@@ -50,7 +50,9 @@ class Gain:
     integer : every value must be a whole number.
     search : how ``tdetsm tune --budget`` searches it (lawtune.py): ("scale", a, b), its
         starting value times a factor in [a, b], log-uniform; ("range", a, b), one value in
-        [a, b] on every joint; ("times", other, a, b), the gain ``other``'s value times one
+        [a, b] on every joint; ("log", a, b), one value in [a, b] on every joint, drawn
+        log-uniformly (0 < a < b; for a gain whose start may be 0, as ctc's k_i, or whose
+        range spans decades); ("times", other, a, b), the gain ``other``'s value times one
         factor in [a, b] (ntsm's p from q); None, not searched (it keeps its value).
     """
 

@@ -53,6 +53,7 @@ NAME = "sta"
 SUMMARY = "TDE + super-twisting sliding mode (Levant 1993; Moreno and Osorio 2012)"
 FAMILY = "tde"
 SHARED = ("m_bar", "k_p")
+TUNED_SHARED = ("m_bar",)  # K_P only sets the default of lam (tuned itself)
 GAINS = (
     Gain(
         "lam",
@@ -60,7 +61,7 @@ GAINS = (
         "Surface gain lambda of sigma = e_dot + lambda e, in (0, inf); default sqrt(K_P).",
         None,
         (0.0, True, INF, True),
-        search=("scale", 0.3, 3.0),
+        search=("scale", 0.5, 8.0),  # as omega_n: lam ~ sqrt(K_P)
     ),
     Gain(
         "c",
