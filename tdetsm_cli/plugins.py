@@ -41,7 +41,6 @@ import hashlib
 import importlib
 import importlib.util
 import inspect
-import os
 import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -99,7 +98,7 @@ def _builtin_names() -> tuple[str, ...]:
 def resolve(spec: str) -> Plugin:
     """The plug-in a spec names (not a built-in); PluginError naming the spec otherwise.  A
     relative FILE.py is the working folder's: the folder is part of what is remembered."""
-    return _resolve(spec, os.getcwd())
+    return _resolve(spec, str(Path.cwd()))
 
 
 @cache

@@ -19,6 +19,8 @@ m_bar, k_p, k_d and beta come from the scenario's [control] table; phi from
 positions, the reference, its own applied torque and the period, nothing of the model.
 """
 
+from typing import ClassVar
+
 import numpy as np
 
 
@@ -27,7 +29,7 @@ class BoundaryLayerTDE:
     # gain with relative = true is the scenario's value times a factor in the bounds (its
     # per-joint ratios kept); any other name is a [control.options] value, one for every
     # joint.  scale: "log" (the bounds' ratio matters) or "linear".
-    TUNABLE = {
+    TUNABLE: ClassVar[dict] = {
         "m_bar": {"bounds": [0.2, 5.0], "scale": "log", "relative": True},
         "k_p": {"bounds": [0.25, 64.0], "scale": "log", "relative": True},
         "k_d": {"bounds": [0.5, 8.0], "scale": "log", "relative": True},
