@@ -383,8 +383,20 @@ def league(
     cases = []
     for i, m, _k, over in plan:
         entry, _, rows, _ = tables_meta[i]
-        origin = {key: f"{entry.gains}: league.{rows[m].controller}" for key in rows[m].overrides}
-        cases.append((load_scenario(entry.scenario, over, origin), rows[m].controller, None))
+        member = rows[m]
+        origin = {key: f"{entry.gains}: league.{member.controller}" for key in member.overrides}
+        try:
+            sc = load_scenario(entry.scenario, over, origin)
+        except UserInputError as exc:
+            if not member.overrides:
+                raise
+            where = (
+                "its tuning"
+                if member.controller not in registry.names()
+                else (f"{printable(entry.gains)}: league.{member.controller}")
+            )
+            raise UserInputError(f"{where}: the tuned gains do not load: {exc}") from None
+        cases.append((sc, member.controller, None))
     measured: list[dict | None] = []
     failures: list[str] = []
     size = CHUNK_PER_WORKER * max(1, threads)

@@ -635,8 +635,9 @@ def extreme_cases() -> Iterator[tuple[str, bytes]]:
     for name in ("sim-two", "scara-circle", "puma"):
         raw = scenarios.load_scenario(name).raw
         for dotted, path in _numeric_leaves(raw):
-            if dotted.startswith(("run.", "startup.", "paper.")):
-                continue  # [run] and [startup] are written below; the paper's are not run
+            if dotted.startswith(("run.", "startup.", "paper.", "league.")):
+                continue  # [run] and [startup] are written below; the paper's are not run,
+                # nor [league]'s by `run` (test_league.py sets them to extremes)
             for x in EXTREMES:
                 s = _set(raw, dotted, path, x)
                 head = f"[{s['table']}]\n" if s["table"] else ""
@@ -653,8 +654,8 @@ def test_extreme_numbers_are_one_line_whatever_the_run_makes_of_them(tmp_path, e
     subnormal: the run finishes (exit 0), diverges (1, one line) or is refused (2, one
     line); never a traceback, and no NumPy warning on stderr (they used to add 2-12 lines;
     on the Python engine, 5 of these cases warn).  A short run (0.02 s after a 0.05 s hold)
-    keeps the 192 cases to seconds."""
-    assert len(EXTREME_CASES) > 300
+    keeps the 201 cases to seconds."""
+    assert len(EXTREME_CASES) > 200  # 201: [league]'s numbers are test_league.py's
     outcomes = {0: 0, 1: 0, 2: 0}
     for i, (case, text) in enumerate(EXTREME_CASES.items()):
         path = tmp_path / f"e{i}.toml"

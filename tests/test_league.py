@@ -122,6 +122,26 @@ def test_a_law_that_diverges_ranks_after_every_law_that_does_not(tmp_path):
     assert rep["scenarios"][0]["plants"] == 1  # no box, no noise: one plant
 
 
+@pytest.mark.parametrize("value", ["1e308", "-1e308", "5e-324"])
+def test_extreme_tuned_gains_are_a_diverged_row_or_one_line_naming_the_table(tmp_path, value):
+    (tmp_path / "s.toml").write_text(
+        'extends = "sim-one"\n[run]\nduration = 0.2\n[startup]\nhold = 0.0\n'
+        f'[league.tsm]\n"control.beta" = {value}\n"control.m_bar" = {value}\n'
+    )
+    (tmp_path / "suite.toml").write_text(
+        'version = 1\nplants = 1\n[[entry]]\nscenario = "s.toml"\n'
+    )
+    out = tdetsm("league", "--suite", "suite.toml", "--json", cwd=tmp_path)
+    assert "Traceback" not in out.stderr
+    if out.returncode == 2:
+        assert len(out.stderr.splitlines()) == 1 and "league.tsm" in out.stderr, out.stderr
+    else:
+        assert out.returncode == 0, out.stderr
+        rep = json.loads(out.stdout, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
+        rank = {r["key"]: r for r in rep["rank"]}
+        assert "tsm" in rank  # ran: diverged (1e308) or, at 5e-324, a slow loop that stays
+
+
 def test_a_plugin_is_tuned_with_the_same_budget_and_placed_in_every_table(tmp_path):
     (tmp_path / "pd.py").write_text(PLUGIN)
     (tmp_path / "suite.toml").write_text(SUITE)
