@@ -1307,8 +1307,8 @@ def _busy(quiet: bool, text: str) -> busy:
 @click.option(
     "--laws",
     is_flag=True,
-    help="Also time every built-in law after the paper (ntsm, sta, asmc, pid, ctc): Python "
-    "objects over the compiled plant.",
+    help="Also time every built-in law beyond the paper's family (ntsm, sta, asmc, pid, adrc, "
+    "ctc, slotine-li): Python objects over the compiled plant.",
 )
 @WORKERS
 @JSON

@@ -31,7 +31,11 @@ k, the geometric mean over the entries of the normalized value on plant k, then 
 interval over k), a law's rank is 1 + the number of laws whose interval lies wholly below
 its own: laws whose intervals overlap share a rank.  A law that diverged on any plant ranks
 after every law that did not, more divergences lower.  Every metric is ranked the same way,
-and the Pareto set of the overall normalized RMS against chattering is given.
+and the Pareto set of the overall normalized RMS against chattering is given.  Each row also
+counts the plants on which its run kept the tuner's limits (``within_limits``: finished,
+saturated on at most 1 % of the samples, chattering at most twice the reference's on that
+plant): the gains were tuned within them on the nominal plant, and the count shows how far
+that holds on the others.
 
 Nothing is printed as a verdict that is not fair: every row says its gains ("tuned",
 "paper", "untuned").  The same suite, N and plug-ins give the same report bit for bit on any
@@ -54,6 +58,7 @@ from .batchfile import _check_random, _draw, scale_base
 from .engines import simulate_batch
 from .errors import PluginError, SimulationDiverged, UserInputError
 from .executors import CHUNK_PER_WORKER
+from .lawtune import CHATTER, SATURATED_SHARE
 from .metrics import TIMING
 from .paths import printable, read_toml
 from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
@@ -411,9 +416,15 @@ def league(
     tables = []
     for i, (entry, base, rows, ks) in enumerate(tables_meta):
         ref = by_row[(i, 0)]
+        # where the reference diverged on a plant nothing can be normalized by it: the entry
+        # is measured in its own unit (every metric a mean over the columns) and left out of
+        # the overall rank
+        lost = sum(r is None for r, _ in ref)
         table_rows = []
         for m, member in enumerate(rows):
-            table_rows.append(_row(member, by_row[(i, m)], ref, len(base.output.columns)))
+            table_rows.append(
+                _row(member, by_row[(i, m)], None if lost else ref, len(base.output.columns))
+            )
         _rank_rows(table_rows)
         tables.append(
             {
@@ -424,6 +435,8 @@ def league(
                 "unit": UNIT_LABELS[base.unit],
                 "columns": list(base.output.columns),
                 "plants": len(ks),
+                "reference_diverged": lost,
+                "normalized": not lost,
                 "box": entry.box,
                 "rows": table_rows,
             }
@@ -451,8 +464,9 @@ def _why(exc: Exception) -> str:
     raise exc
 
 
-def _row(member: Member, got: list, ref: list, ncol: int) -> dict:
-    """One law on one entry: per plant, its metrics normalized by the reference's."""
+def _row(member: Member, got: list, ref: list | None, ncol: int) -> dict:
+    """One law on one entry: per plant, its metrics normalized by the reference's (``ref``
+    None: the reference diverged, and each metric is its own mean over the columns)."""
     row: dict[str, Any] = {
         "controller": member.controller,
         "key": member.key,
@@ -463,6 +477,14 @@ def _row(member: Member, got: list, ref: list, ncol: int) -> dict:
     }
     bad = [k for k, (g, _) in enumerate(got) if g is None]
     row["diverged"] = len(bad)
+    refs = [r for r, _ in ref] if ref is not None else [None] * len(got)
+    row["within_limits"] = sum(  # the tuner's limits, on each plant (lawtune.LIMITS)
+        g is not None
+        and r is not None
+        and bool(np.all(g["saturated_share"] <= SATURATED_SHARE))
+        and bool(np.all(g["chattering"] <= CHATTER * r["chattering"]))
+        for (g, _), r in zip(got, refs, strict=True)
+    )
     row["status"] = "ok" if not bad else (got[bad[0]][1] or "diverged")
     ok = [g for g, _ in got if g is not None]
     for name, (_, _, normalized) in METRICS.items():
@@ -471,9 +493,11 @@ def _row(member: Member, got: list, ref: list, ncol: int) -> dict:
         else:
             row[name] = None
         per_plant = []
-        for (g, _), (r, _) in zip(got, ref, strict=True):
-            if g is None or r is None:
+        for (g, _), r in zip(got, refs, strict=True):
+            if g is None:
                 per_plant.append(math.inf)
+            elif r is None:  # not normalized: the reference diverged on this entry
+                per_plant.append(float(np.mean(g[name])))
             elif normalized:
                 with np.errstate(divide="ignore", invalid="ignore"):
                     q = np.where(r[name] > 0, g[name] / r[name], np.where(g[name] > 0, np.inf, 1.0))
@@ -510,6 +534,14 @@ def _overall(tables: list[dict]) -> list[dict]:
     over k and the shared rank, for every metric."""
     keys: list[str] = []
     first: dict[str, dict] = {}
+    tables = [t for t in tables if t["normalized"]]
+    if not tables:
+        raise SimulationDiverged(
+            "league: the reference (tsm at the paper's gains) diverged on every entry: "
+            "nothing can be normalized",
+            t=math.nan,
+            joint=None,
+        )
     for t in tables:
         for r in t["rows"]:
             if r["key"] not in first:
@@ -529,6 +561,8 @@ def _overall(tables: list[dict]) -> list[dict]:
             "diverged_on": [
                 t["entry"] for t, r in zip(tables, present, strict=True) if r and r["diverged"]
             ],
+            "within_limits": sum(r["within_limits"] for r in present if r is not None),
+            "plants": sum(t["plants"] for t, r in zip(tables, present, strict=True) if r),
         }
         for name, (_, _, normalized) in METRICS.items():
             per_k = []
@@ -567,16 +601,23 @@ def _pareto(rows: list[dict]) -> list[str]:
     ]
 
 
-def _md(x: float) -> str:
-    return "diverged" if not math.isfinite(x) else f"{x:.3g}"
+def _md(x: float | None) -> str:
+    return "diverged" if x is None or not math.isfinite(x) else f"{x:.3g}"
 
 
 def _md_ci(st: dict) -> str:
-    if not math.isfinite(st["mean"]):
+    """A mean and its interval; a diverged one (inf here, null in --json) says so."""
+    if st["mean"] is None or not math.isfinite(st["mean"]):
         return "diverged"
     if st["low"] == st["high"]:
         return _md(st["mean"])
     return f"{_md(st['mean'])} [{_md(st['low'])}, {_md(st['high'])}]"
+
+
+def pareto_labels(rep: dict) -> str:
+    """The Pareto set by the rows' labels, joined by semicolons."""
+    label = {r["key"]: r["label"] for r in rep["rank"]}
+    return "; ".join(label[k] for k in rep["pareto"])
 
 
 def markdown(rep: dict) -> str:
@@ -588,8 +629,8 @@ def markdown(rep: dict) -> str:
         f"normalized by {rep['reference']}, mean [{100 * rep['confidence']:g} % interval].",
         "",
         "| rank | law | gains | RMS | max \\|e\\| | torque RMS | chattering | ranks (RMS / max / "
-        "torque / chattering) |",
-        "|---|---|---|---|---|---|---|---|",
+        "torque / chattering) | within the limits |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rep["rank"]:
         ranks = " / ".join(str(r["rank"][k]) for k in ("rms", "max", "tau_rms", "chattering"))
@@ -598,13 +639,17 @@ def markdown(rep: dict) -> str:
         )
         lines.append(
             f"| {r['rank']['rms']} | {label} | {', '.join(r['gains'])} | {_md_ci(r['rms'])} | "
-            f"{_md_ci(r['max'])} | {_md_ci(r['tau_rms'])} | {_md_ci(r['chattering'])} | {ranks} |"
+            f"{_md_ci(r['max'])} | {_md_ci(r['tau_rms'])} | {_md_ci(r['chattering'])} | {ranks} | "
+            f"{r['within_limits']}/{r['plants']} |"
         )
+    lost = [t for t in rep["scenarios"] if not t["normalized"]]
     lines += [
         "",
-        "Pareto set of RMS against chattering: " + ", ".join(rep["pareto"]) + ".",
+        "Pareto set of RMS against chattering: " + pareto_labels(rep) + ".",
         "",
-        "| law | " + " | ".join(t["entry"] for t in rep["scenarios"]) + " |",
+        "| law | "
+        + " | ".join(t["entry"] + ("*" if t in lost else "") for t in rep["scenarios"])
+        + " |",
         "|---|" + "---|" * len(rep["scenarios"]),
     ]
     for r in rep["rank"]:
@@ -615,4 +660,17 @@ def markdown(rep: dict) -> str:
                 "" if row is None else f"{_md(row['rms_norm']['mean'])} ({row['rank']['rms']})"
             )
         lines.append(f"| {r['label']} | " + " | ".join(cells) + " |")
+    if lost:
+        lines += ["", unnormalized_note(lost)]
     return "\n".join(lines) + "\n"
+
+
+def unnormalized_note(lost: list[dict]) -> str:
+    """What a table says of its entries on which the reference diverged."""
+    return (
+        "\\* The reference diverged there (on "
+        + ", ".join(f"{t['reference_diverged']} of {t['plants']} plants" for t in lost)
+        + "): those cells are the RMS itself, in "
+        + ", ".join(sorted({t["unit"] for t in lost}))
+        + ", and those entries are not in the overall rank."
+    )

@@ -732,22 +732,36 @@ def _ci(st: dict, digits: int = 3) -> str:
 def print_league(rep: dict, console: Console) -> None:
     """``league``: a table per entry (normalized metrics with their intervals, the rank by the
     primary metric), then the overall rank with a rank per metric and the Pareto set."""
+    from .league import pareto_labels
+
     suite = rep["suite"]
     conf = f"{100 * rep['confidence']:g} %"
     for t in rep["scenarios"]:
-        table = Table(
-            title=f"{t['entry']}: {t['plants']} plant(s), normalized by {rep['reference']}",
-            caption=(
+        if t["normalized"]:
+            title = f"{t['entry']}: {t['plants']} plant(s), normalized by {rep['reference']}"
+            what = (
                 f"RMS, max |e|, chattering: mean over the plants of (mean over the columns of "
                 f"the law's / the reference's on the same plant), [{conf} interval]; "
                 f"RMS in {t['unit']} of the reference: "
                 + " ".join(_fmt(x) for x in t["rows"][0]["rms"] or [])
-                + "; sat. = the largest share of saturated samples on a joint; rank by RMS, "
-                "shared where intervals overlap."
+            )
+        else:
+            title = f"{t['entry']}: {t['plants']} plant(s), not normalized"
+            what = (
+                f"{rep['reference']} diverged on {t['reference_diverged']} of {t['plants']} "
+                f"plants: RMS and max |e| in {t['unit']}, chattering in N m, each the mean over "
+                f"the plants of the mean over the columns, [{conf} interval]; not in the "
+                "overall rank"
+            )
+        table = Table(
+            title=title,
+            caption=(
+                what + "; sat. = the largest share of saturated samples on a joint; limits = the "
+                "plants within the tuner's limits; rank by RMS, shared where intervals overlap."
             ),
             caption_justify="left",
         )
-        for name in ("rank", "law", "gains", "RMS", "max |e|", "chattering", "sat. %"):
+        for name in ("rank", "law", "gains", "RMS", "max |e|", "chattering", "sat. %", "limits"):
             table.add_column(name, justify="left" if name in ("law", "gains") else "right")
         for row in sorted(t["rows"], key=lambda r: (r["rank"]["rms"], r["rms_norm"]["mean"])):
             sat = row["saturated_share_norm"]
@@ -759,6 +773,7 @@ def print_league(rep: dict, console: Console) -> None:
                 _ci(row["max_norm"]),
                 _ci(row["chattering_norm"]),
                 "-" if not math.isfinite(sat["mean"]) else _fmt(100 * sat["mean"], 2),
+                f"{row['within_limits']}/{t['plants']}",
             )
         print_table(keep_values(table, 3), console, keys=3)
     table = Table(
@@ -768,7 +783,7 @@ def print_league(rep: dict, console: Console) -> None:
             f"mean [{conf} interval] over the plants; 1 = as {rep['reference']}; a rank is "
             "1 + the laws whose interval lies wholly below, so overlapping laws share it.  "
             "Ranks by RMS / max |e| / torque RMS / chattering.  Pareto set of RMS against "
-            "chattering: " + ", ".join(rep["pareto"]) + "."
+            "chattering: " + pareto_labels(rep) + "."
         ),
         caption_justify="left",
     )

@@ -50,10 +50,12 @@ def test_registry():
     assert (ctc.NAME, ctc.FAMILY) == ("ctc", "model-based")
     assert [g.name for g in ctc.GAINS] == ["model_error", "k_i", "friction_error", "friction_width"]
     assert ctc.GAINS[0].default == ctc.MODEL_ERROR_DEFAULT == 1.0
-    # the options are off by default; only k_i is searched (the others are the plant's mismatch)
+    # the options are off by default; k_i and the Coulomb term's width are searched (the
+    # errors are the plant's mismatch, not a design choice)
     assert ctc.K_I_DEFAULT == ctc.FRICTION_ERROR_DEFAULT == 0.0
-    assert [g.name for g in ctc.GAINS if g.search] == ["k_i"]
+    assert [g.name for g in ctc.GAINS if g.search] == ["k_i", "friction_width"]
     assert ctc.GAINS[1].search == ("log", 1.0, 1e5)
+    assert ctc.GAINS[3].search == ("log", 1e-3, 1e-1)
 
 
 def test_exact_model_tracks_to_the_hold_and_velocity_estimate(rms):

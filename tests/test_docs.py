@@ -35,6 +35,18 @@ def test_cli_md_is_the_generated_help():
     )
 
 
+def test_workbench_md_holds_the_generated_boxes_and_league_tables():
+    """docs/workbench.md's search boxes are the code's, its league tables the shipped league
+    output's (docs/league/SUITE.json; tests/test_workbench.py holds that to the league)."""
+    path = ROOT / "tools" / "gen_league_docs.py"
+    spec = importlib.util.spec_from_file_location("gen_league_docs", path)
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    current = (ROOT / "docs" / "workbench.md").read_text(encoding="utf-8")
+    assert current == gen.generate(current), "run python tools/gen_league_docs.py"
+    assert "<!-- BEGIN league-paper -->" in current and "<!-- BEGIN boxes -->" in current
+
+
 def test_generator_check_mode(tmp_path, monkeypatch):
     gen = _generator()
     monkeypatch.setattr(gen, "ROOT", tmp_path)

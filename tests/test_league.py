@@ -122,6 +122,35 @@ def test_a_law_that_diverges_ranks_after_every_law_that_does_not(tmp_path):
     assert rep["scenarios"][0]["plants"] == 1  # no box, no noise: one plant
 
 
+def test_an_entry_where_the_reference_diverges_is_in_its_own_unit_and_out_of_the_rank(
+    tmp_path,
+):
+    """Nothing can be divided by a diverged reference: that entry's figures are the metrics
+    themselves and the overall rank is the other entries' alone, to the bit."""
+    base = 'extends = "sim-one"\n[run]\nduration = 0.3\n[startup]\nhold = 0.0\n'
+    (tmp_path / "s.toml").write_text(base)
+    # 0.3 s of sim-one at a 1e-7 rad divergence bound: every law stops, the reference too,
+    # except where a law holds the error below it (none does)
+    (tmp_path / "lost.toml").write_text(base + "[report]\ndivergence_error = 1e-7\n")
+    entries = '[[entry]]\nscenario = "s.toml"\n'
+    (tmp_path / "one.toml").write_text("version = 1\nplants = 2\n" + entries)
+    (tmp_path / "two.toml").write_text(
+        "version = 1\nplants = 2\n" + entries + '[[entry]]\nscenario = "lost.toml"\n'
+    )
+    one = lg.league(lg.load_suite(str(tmp_path / "one.toml")), threads=1)
+    two = lg.league(lg.load_suite(str(tmp_path / "two.toml")), threads=1)
+    lost = two["scenarios"][1]
+    assert not lost["normalized"] and lost["reference_diverged"] == lost["plants"] == 1
+    assert json.dumps(two["rank"]) == json.dumps(one["rank"])
+    assert "not in the overall rank" in lg.markdown(two)
+    (tmp_path / "none.toml").write_text(
+        'version = 1\nplants = 2\n[[entry]]\nscenario = "lost.toml"\n'
+    )
+    out = tdetsm("league", "--suite", "none.toml", cwd=tmp_path)
+    assert out.returncode == 1 and out.stderr.count("\n") == 1 and "reference" in out.stderr
+    assert out.stdout == ""
+
+
 @pytest.mark.parametrize("value", ["1e308", "-1e308", "5e-324"])
 def test_extreme_tuned_gains_are_a_diverged_row_or_one_line_naming_the_table(tmp_path, value):
     (tmp_path / "s.toml").write_text(

@@ -52,7 +52,7 @@ def test_registered_as_the_second_model_based_baseline():
         "friction",
         "friction_width",
     ]
-    assert [g.name for g in registry.free_gains("slotine-li")] == ["adapt"]
+    assert [g.name for g in registry.free_gains("slotine-li")] == ["adapt", "friction_width"]
     assert slotine_li.GAINS[0].search == ("log", 0.1, 1e4)
 
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import inspect
 import json
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -179,3 +181,66 @@ def test_rerun_of_a_law_with_the_compiled_engine_names_run_json(tmp_path):
     (tmp_path / "r" / "run.json").write_text(json.dumps({**meta, "controller": "ntsm "}))
     out = tdetsm("plot", "r", "-o", "x.png", cwd=tmp_path)
     assert out.returncode == 2 and "r/run.json: controller: must be a controller's" in out.stderr
+
+
+SHIPPED = Path(__file__).resolve().parents[1] / "docs" / "league"
+
+
+def _shipped(suite: str) -> dict:
+    return json.loads((SHIPPED / f"{suite}.json").read_text(encoding="utf-8"))
+
+
+def _figures(x, path=""):
+    """Every number of a league table, by its path."""
+    if isinstance(x, dict):
+        for k, v in x.items():
+            yield from _figures(v, f"{path}.{k}")
+    elif isinstance(x, list):
+        for i, v in enumerate(x):
+            yield from _figures(v, f"{path}[{i}]")
+    elif isinstance(x, float):
+        yield path, x
+
+
+# The shipped tables were computed on one machine; another computes the same runs with other
+# round-off (glibc picks FMA or plain kernels for exp and pow by CPU, and pip picks the
+# library versions), which stick-slip then amplifies.  Measured between two machines: 1.8e-4
+# relative on sim-one's means, 1e-2 on the SCARAs' and puma's; ranks equal on sim-one.  On
+# the machine that wrote them the figures are equal to the bit.
+SIM_ONE_RTOL = 1e-3
+
+
+def test_the_shipped_league_of_sim_one_is_what_the_league_computes():
+    """docs/league/paper.json (the docs' tables) against the league run again on its first
+    scenario: every rank equal, every mean and interval bound within SIM_ONE_RTOL."""
+    from tdetsm_cli import league as lg
+    from tdetsm_cli.cli import _finite
+
+    stored = _shipped("paper")
+    suite = lg.load_suite("paper")
+    assert stored["suite"] == {"name": "paper", "version": suite.version, "plants": suite.plants}
+    first = replace(suite, entries=suite.entries[:1])
+    got = _finite(lg.league(first, threads=2)["scenarios"][0])
+    want = stored["scenarios"][0]
+    assert [(r["key"], r["rank"]) for r in got["rows"]] == [
+        (r["key"], r["rank"]) for r in want["rows"]
+    ]
+    for g, w in zip(got["rows"], want["rows"], strict=True):
+        for name in ("rms_norm", "max_norm", "tau_rms_norm", "chattering_norm"):
+            for (where, a), (_, b) in zip(_figures(g[name]), _figures(w[name]), strict=True):
+                assert a == pytest.approx(b, rel=SIM_ONE_RTOL), f"{g['key']} {name}{where}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("suite", ["paper", "hardware", "frictionless"])
+def test_every_shipped_league_is_what_the_league_computes(suite):
+    """On the machine that wrote docs/league (tools/gen_league_docs.py says how), bit for bit."""
+    from tdetsm_cli import league as lg
+    from tdetsm_cli.cli import _finite
+    from tdetsm_cli.metrics import TIMING
+
+    rep = _finite(lg.league(lg.load_suite(suite), threads=2))
+    rep.pop(TIMING)
+    stored = _shipped(suite)
+    stored.pop(TIMING, None)
+    assert json.dumps(rep) == json.dumps(stored)

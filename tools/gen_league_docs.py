@@ -35,10 +35,45 @@ def box_table() -> str:
     return "\n".join(lines) + "\n"
 
 
+def optimizer_table() -> str:
+    """From docs/league/tuning.jsonl (benchmarks/tune_laws.py --compare --out): per law and
+    scenario, the best cost of the optimizer and of Sobol points alone at the same budget."""
+    lines = [json.loads(x) for x in (LEAGUE / "tuning.jsonl").read_text().splitlines() if x]
+    best: dict[tuple[str, str], dict[str, float]] = {}
+    for line in lines:
+        best.setdefault((line["law"], line["scenario"]), {})[line["method"]] = line["best_cost"]
+    scenarios = list(dict.fromkeys(line["scenario"] for line in lines))
+    laws = list(dict.fromkeys(line["law"] for line in lines))
+    out = [
+        "| law | " + " | ".join(scenarios) + " |",
+        "|---|" + "---|" * len(scenarios),
+    ]
+    wins = ties = total = 0
+    for law in laws:
+        cells = []
+        for sc in scenarios:
+            v = best.get((law, sc), {})
+            if "sobol-nm" not in v or "sobol" not in v:
+                cells.append("")
+                continue
+            total += 1
+            wins += v["sobol-nm"] < v["sobol"]
+            ties += v["sobol-nm"] == v["sobol"]
+            cells.append(f"{v['sobol-nm']:.3g} / {v['sobol']:.3g}")
+        out.append(f"| `{law}` | " + " | ".join(cells) + " |")
+    out.append("")
+    out.append(
+        f"The optimizer's cost is the lower in {wins} of {total} pairs"
+        + (f", equal in {ties} (no run within the limits: the start)" if ties else "")
+        + f"; budget {lines[0]['budget']} runs each."
+    )
+    return "\n".join(out) + "\n"
+
+
 def blocks() -> dict[str, str]:
     from tdetsm_cli.league import markdown
 
-    out = {"boxes": box_table()}
+    out = {"boxes": box_table(), "optimizer": optimizer_table()}
     for suite in SUITES:
         path = LEAGUE / f"{suite}.json"
         if path.exists():

@@ -145,6 +145,9 @@ GAINS = (
         "width w of the Coulomb term's tanh(qd_d / w), in (0, inf)",
         FRICTION_WIDTH_DEFAULT,
         bounds=(0.0, True, INF, True),
+        # tuned: a sharper step tracks a reversal better and puts more into the torque's
+        # sampling-rate content, which the tuner's chattering limit bounds
+        search=("log", 1e-3, 1e-1),
     ),
 )
 
