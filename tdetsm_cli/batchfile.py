@@ -273,11 +273,11 @@ def expand_batch(file: str | Path, doc: dict) -> Batch:
                 f"must be a non-empty list of controllers ({', '.join(registry.names())}, ...)",
             )
         for c in controllers:
-            if c not in registry.names():  # a plug-in: it must load (plugins.py)
-                from .plugins import resolve
+            if c not in registry.names():  # a plug-in: its form, none of its code
+                from .plugins import check_spec
 
                 try:
-                    resolve(c)
+                    check_spec(c)
                 except UserInputError as exc:
                     raise _fail(file, "batch.controllers", str(exc)) from None
     seeds = b.get("seeds", [1])

@@ -14,10 +14,9 @@ from __future__ import annotations
 import statistics
 import time
 
-from . import compiled, engines, registry
+from . import compiled, engines, plugins, registry
 from .controllers import gains_for
 from .engines import simulate_batch
-from .errors import SimulationDiverged
 from .scenarios import load_scenario
 from .simulation import simulate
 
@@ -63,7 +62,8 @@ def single_case(name: str, controller: str, duration: float | None = None) -> di
     prof = simulate(sc, controller, profile=True)
     total = sum(prof.timings.values()) or 1.0
     periods = len(res.t)
-    if fast and not registry.is_law(controller):  # the compiled controller alone, over this
+    if fast and plugins.is_builtin(controller) and not registry.is_law(controller):
+        # the compiled controller alone, over this
         # run's measurements (a law after the paper is Python: its time in step is measured)
         g = gains_for(controller, sc.gains)
         per_step = compiled.controller_steps(g, res.y, res.q_des, res.qd_des, res.qdd_des, res.tau)[
@@ -148,7 +148,7 @@ def batch_case(
             for i in range(first, min(runs, first + CHUNK))
         ]
         outcomes = simulate_batch(cases, threads=workers)
-        finished += sum(1 for o in outcomes if not isinstance(o, SimulationDiverged))
+        finished += sum(1 for o in outcomes if not isinstance(o, Exception))
         del outcomes, cases
     wall = time.perf_counter() - t0
     simulated = base.hold + base.duration

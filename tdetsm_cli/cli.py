@@ -15,6 +15,7 @@ import contextlib
 import csv
 import json
 import os
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -25,7 +26,7 @@ from click.shell_completion import CompletionItem
 
 from . import params
 from .catalog import ERD_ARMS, known_robots, list_scenarios, scenario_names
-from .errors import SimulationDiverged, UserInputError
+from .errors import PluginError, SimulationDiverged, UserInputError
 from .paths import printable, toml_string, write_whole
 
 if TYPE_CHECKING:
@@ -102,14 +103,12 @@ def controller_list(text: str | None) -> list[str] | None:
 
 def check_controller(spec: str, option: str) -> str:
     """``spec`` if it names a controller, else a UserInputError naming the option."""
-    from .plugins import is_builtin, resolve
+    from .plugins import check_spec
 
-    if not is_builtin(spec):
-        try:
-            with contextlib.redirect_stdout(sys.stderr):  # its import may print (_Command)
-                resolve(spec)
-        except UserInputError as exc:
-            raise UserInputError(f"{option}: {exc}") from None
+    try:
+        check_spec(spec)  # its form: none of its code runs here (sandbox.py)
+    except UserInputError as exc:
+        raise UserInputError(f"{option}: {exc}") from None
     return spec
 
 
@@ -267,7 +266,12 @@ def _say(message: str = "") -> None:
 
 
 class _Interrupted(Exception):
-    """Ctrl-C, carried past click (which prints an empty line and raises Abort for it)."""
+    """Ctrl-C, carried past click (which prints an empty line and raises Abort for it);
+    ``status`` 143 where it was SIGTERM."""
+
+    def __init__(self, status: int = 130):
+        super().__init__(status)
+        self.status = status
 
 
 class _Command(click.Command):
@@ -288,8 +292,8 @@ class _Group(click.Group):
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
-        except KeyboardInterrupt:
-            raise _Interrupted from None
+        except KeyboardInterrupt as exc:
+            raise _Interrupted(143 if isinstance(exc, _Terminated) else 130) from None
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -357,7 +361,8 @@ def robots(as_json):
     "--out",
     type=click.Path(file_okay=False),
     help="Save the run in this folder: "
-    "run.npz (time series), summary.csv, run.json (to rerun it exactly).",
+    "run.npz (time series), summary.csv, run.json (to rerun it exactly); a run saved there "
+    "before is replaced, and the command says so.",
 )
 @scenario_options
 def run(scenario, controller, out, as_json, **opts):
@@ -375,9 +380,14 @@ def run(scenario, controller, out, as_json, **opts):
     values, origin = _overrides(**opts)
     sc = load_scenario(scenario, values, origin)
     _seed_note(sc, opts["seed"])
-    res = simulate(sc, controller)
+    try:
+        res = simulate(sc, controller)
+    except PluginError as exc:  # its run failed: nothing to print or save
+        _runs_failed([str(exc)])
+        raise
     rep = metrics.comparison(sc, {controller: res})
     if out:
+        replaced = (Path(out) / "run.json").exists()
         path = str(sc.path.resolve())
         saved.save_run(
             out,
@@ -393,14 +403,15 @@ def run(scenario, controller, out, as_json, **opts):
                 overrides=dict(values, **{"run.seed": sc.seed}),
             ),
         )
-        rep["saved"] = out
+        rep["saved"], rep["replaced"] = out, replaced
     if as_json:
         _say_json(rep)
         return
     info = {"simulated": sc.hold + sc.duration, "wall": res.wall_time}
     report.print_run(rep, info, _console())
     if out:
-        _say(f"saved: {out}/run.npz, summary.csv, run.json")
+        again = " (it replaces the run saved there before)" if replaced else ""
+        _say(f"saved: {out}/run.npz, summary.csv, run.json{again}")
 
 
 @cli.command("batch", short_help="Run a batch file: scenarios x controllers x grid x seeds.")
@@ -475,7 +486,7 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, worker_timeout, worke
     results = Results(folder, b, fresh=fresh)
     console = _console(stderr=True)
     quiet = as_json or not (console.is_terminal and stdout().isatty())
-    failed = 0
+    failed, reasons = 0, []
     with executors.Executor(executor, workers, worker_timeout) as ex, results:
         if results.removed:
             lines = ", ".join(str(line) for line, _ in results.removed)
@@ -493,6 +504,8 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, worker_timeout, worke
                     for rec, result in chunk:
                         results.append(rec)
                         failed += rec["status"] != "finished"
+                        if rec["reason"].startswith("PluginError: "):  # not a divergence
+                            reasons.append(rec["reason"].partition(": ")[2])
                         if result is not None:  # save_series: the run's folder under runs/
                             run = by_id[rec["run_id"]]
                             saved.save_run(
@@ -514,6 +527,7 @@ def batch_cmd(file, out, dry_run, fresh, resume, executor, worker_timeout, worke
             f"{len(pending)} runs done now, {before} already in "
             f"{folder / 'results.csv'}; {failed} failed"
         )
+    _runs_failed(reasons)
 
 
 @cli.command(short_help="A batch folder's results: mean and spread over seeds.")
@@ -613,10 +627,7 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     _emit(rep, as_json, report.print_comparison)
     if plot_file and not as_json:
         _say(f"figure: {plot_file}")
-    failed = [r for r in rep["rows"] if r["status"] == "failed"]  # a plug-in failed in its run
-    if failed:
-        click.echo(f"tdetsm: error: {failed[0]['message']}", err=True)
-        sys.exit(2)
+    _runs_failed([r["message"] for r in rep["rows"] if r["status"] == "failed"])
     if all(r["status"] == "diverged" for r in rep["rows"]):
         first = rep["rows"][0]
         click.echo(
@@ -881,6 +892,14 @@ def league_cmd(scenarios, suite, plants, plugins, tunable_file, budget, workers,
             threads=workers or studies.default_workers(),
         )
     _emit(rep, as_json, report.print_league)
+    _runs_failed(
+        [
+            f"{t['entry']}: {r['label']} failed on {r['diverged']} plant(s)"
+            for t in rep["scenarios"]
+            for r in t["rows"]
+            if r["status"] == "failed"
+        ]
+    )
 
 
 def _write_scenario(write_file: str, text: str) -> None:
@@ -1067,6 +1086,7 @@ def sweep(scenario, controller, workers, as_json, **opts):
             scenario, param, values, over, origin, controller=controller, workers=workers
         )
     _emit(rep, as_json, report.print_sweep)
+    _runs_failed([s.partition(": ")[2] for s in rep["status"] if s.startswith("failed: ")])
 
 
 # robustness's range options: flag -> (Python name, help); what each draws is
@@ -1157,10 +1177,14 @@ def robustness(scenario, controllers, runs, box_file, plot_file, workers, as_jso
     _emit(rep, as_json, report.print_robustness)
     if plot_file and not as_json:
         _say(f"figure: {plot_file}")
-    failed = [r for c in rep["controllers"] for r in c["not_bounded"] if r["status"] == "failed"]
-    if failed:  # a plug-in failed in its run: its error, as compare says it
-        click.echo(f"tdetsm: error: {failed[0]['reason']}", err=True)
-        sys.exit(2)
+    _runs_failed(
+        [
+            r["reason"]
+            for c in rep["controllers"]
+            for r in c["not_bounded"]
+            if r["status"] == "failed"
+        ]
+    )
     if not any(c["bounded"] for c in rep["controllers"]):
         first = rep["controllers"][0]["not_bounded"][0]
         click.echo(
@@ -1346,7 +1370,7 @@ def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, laws, w
         load_scenario(name)  # a bad name fails before anything is timed
     head = benchmark.engine()
     cores = workers or studies.default_workers()
-    rows = []
+    rows, failed = [], []
     with _busy(as_json, "benchmarking"):
         for name in names:
             extra = [n for n in registry.names() if laws and registry.is_law(n)]
@@ -1358,6 +1382,8 @@ def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, laws, w
                     raise SimulationDiverged(
                         f"bench {name} --controller {law}: {exc}", t=exc.t, joint=exc.joint
                     ) from None
+                except PluginError as exc:  # its run failed: the other cases go on
+                    failed.append(f"bench {name}: {exc}")
             if plugin:
                 rows.append(benchmark.plugin_case(name, controller, duration))
             for size in batch_sizes:
@@ -1370,8 +1396,9 @@ def bench(scenarios, controller, duration, batch_sizes, plugin, scaling, laws, w
                 )
     if as_json:
         _say_json(dict(head, cases=rows))
-        return
-    report.print_bench(head, rows, _console())
+    elif rows:
+        report.print_bench(head, rows, _console())
+    _runs_failed(failed)
 
 
 def _one_line(message: str) -> str:
@@ -1380,8 +1407,38 @@ def _one_line(message: str) -> str:
     return " ".join(words)
 
 
+def _runs_failed(reasons: list[str]) -> None:
+    """The rule for runs that failed (a plug-in's failure is its run's, docs/plugins.md):
+    the command has printed and written its whole result, failed rows included; then it
+    says how many failed and the first reason, in one line, and exits with status 1."""
+    if reasons:
+        count = f"{len(reasons)} run{'s' if len(reasons) > 1 else ''} failed"
+        click.echo(f"tdetsm: {count}; the first: {printable(reasons[0])}", err=True)
+        sys.exit(1)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM: stopped as Ctrl-C stops, with exit status 143."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise _Terminated
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Entry point: run the CLI, turning tdetsm's own errors into one line and an exit status."""
+    """Entry point: run the CLI, turning tdetsm's own errors into one line and an exit status.
+    SIGTERM stops it as Ctrl-C does (exit 143, 130 for Ctrl-C); either way no worker process
+    is left behind (sandbox.shutdown)."""
+    from .sandbox import shutdown
+
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        _guarded(argv)
+    finally:
+        shutdown()
+
+
+def _guarded(argv: list[str] | None) -> None:
     # NumPy's floating-point warnings are not printed: a number that overflows in a run is
     # judged by the checks on the results (a divergence, exit 1), and a scenario that
     # overflows while it is built is refused (scenarios._built); each says so in one line.
@@ -1414,9 +1471,10 @@ def _main(argv: list[str] | None) -> None:
         where = f"{printable(str(exc.filename))}: " if exc.filename else ""
         click.echo(f"tdetsm: error: {where}{exc.strerror or exc}", err=True)
         sys.exit(2)
-    except (KeyboardInterrupt, _Interrupted):
-        click.echo("tdetsm: interrupted", err=True)
-        sys.exit(130)
+    except (KeyboardInterrupt, _Interrupted) as exc:
+        status = getattr(exc, "status", 143 if isinstance(exc, _Terminated) else 130)
+        click.echo("tdetsm: terminated" if status == 143 else "tdetsm: interrupted", err=True)
+        sys.exit(status)
 
 
 if __name__ == "__main__":  # pragma: no cover

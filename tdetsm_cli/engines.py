@@ -21,15 +21,12 @@ from __future__ import annotations
 import os
 import sys
 import time
-import warnings
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
+from pathlib import Path
 
 from . import compiled
 from .errors import PluginError, UserInputError
 
 ENGINES = ("auto", "compiled", "compiled-plant", "python")
-PROCESS_CHUNK = 4  # runs per task sent to a worker process
 _noted: set = set()
 
 
@@ -77,49 +74,55 @@ def simulate_batch(
 ) -> list:
     """Run ``(scenario, controller, seed)`` cases on ``threads`` workers; one result (or the
     run's ``SimulationDiverged`` / ``PluginError``) per case, in order.  Seed None means the
-    scenario's ``run.seed``.  Every case is validated (and each plug-in built) before
-    anything runs.
+    scenario's ``run.seed``.  Every case is validated before anything runs (a plug-in's
+    options against what it takes: a ScenarioError); a plug-in that fails to load is its
+    cases' PluginError.
 
-    Compiled runs go to ``threads`` threads in the core; the others run here one after another,
-    or, when there are several and ``threads`` > 1, in as many spawned worker processes.
+    Compiled runs go to ``threads`` threads in the core.  A plug-in (a spec, not an object)
+    runs only in worker processes (sandbox.py), whatever it does there failing its own run
+    alone; the other runs that hold the GIL run here one after another or, when there are
+    several and ``threads`` > 1, in worker processes too.
     """
+    from . import plugins, sandbox
     from .simulation import Prepared
 
     start = time.perf_counter()
-    prepared = [Prepared(sc, controller, seed, profile, engine) for sc, controller, seed in cases]
-    out: list = [None] * len(prepared)
-    fast = [i for i, p in enumerate(prepared) if p.engine == "compiled"]
-    slow = [i for i, p in enumerate(prepared) if p.engine != "compiled"]
+    out: list = [None] * len(cases)
+    guest = [
+        i for i, (_, c, _) in enumerate(cases) if isinstance(c, str) and not plugins.is_builtin(c)
+    ]
+    for i in guest:  # checked here, its code run only in a worker
+        sc, spec, _ = cases[i]
+        choose(sc, False, engine)
+        try:
+            plugins.arguments(spec, plugins.info(spec), sc)
+        except PluginError as exc:
+            out[i] = exc
+    own = [i for i in range(len(cases)) if i not in set(guest)]
+    prepared = {}
+    for i in own:
+        sc, controller, seed = cases[i]
+        prepared[i] = Prepared(sc, controller, seed, profile, engine)
+    fast = [i for i in own if prepared[i].engine == "compiled"]
+    slow = [i for i in own if prepared[i].engine != "compiled"]
     if fast:
         closed = [prepared[i].closed_loop() for i in fast]
         compiled._core.run_batch(closed, max(1, threads))
         kind = "threads" if threads > 1 and len(fast) > 1 else "main"
         for i, c in zip(fast, closed, strict=True):
             out[i] = _stamp(prepared[i].finish(c), "compiled", kind)
-    picklable = all(isinstance(cases[i][1], str) for i in slow)
-    if threads > 1 and len(slow) > 1 and picklable:
-        tasks = [
-            [(cases[i][0], cases[i][1], cases[i][2]) for i in slow[j : j + PROCESS_CHUNK]]
-            for j in range(0, len(slow), PROCESS_CHUNK)
-        ]
-        with ProcessPoolExecutor(
-            max_workers=min(threads, len(tasks)),
-            mp_context=get_context("spawn"),
-            initializer=_worker,
-            initargs=([f for f in warnings.filters if f[2].__module__ == "builtins"],),
-        ) as pool:
-            done = [
-                r
-                for chunk in pool.map(
-                    _in_process, tasks, [profile] * len(tasks), [engine] * len(tasks)
-                )
-                for r in chunk
-            ]
-        for i, r in zip(slow, done, strict=True):
-            out[i] = _stamp(r, prepared[i].engine, "processes")
-    else:
-        for i in slow:
-            out[i] = _stamp(_outcome(prepared[i]), prepared[i].engine, "main")
+    away = [i for i in guest if out[i] is None]
+    if threads > 1 and len(slow) > 1 and all(isinstance(cases[i][1], str) for i in slow):
+        away, slow = sorted(away + slow), []
+    if away:
+        folder, filters = str(Path.cwd()), sandbox.warning_filters()
+        replies = sandbox.run_all(
+            [("run", (*cases[i], profile, engine, folder, filters)) for i in away], threads
+        )
+        for i, reply in zip(away, replies, strict=True):
+            out[i] = _received(cases[i][1], reply)
+    for i in slow:
+        out[i] = _stamp(_outcome(prepared[i]), prepared[i].engine, "main")
     wall = (time.perf_counter() - start) / max(len(out), 1)
     for r in out:
         if hasattr(r, "wall_time") and len(out) > 1:
@@ -127,14 +130,22 @@ def simulate_batch(
     return out
 
 
-def _worker(filters: list) -> None:
-    """A worker process as its parent: its filters of the built-in warning classes (the
-    CLI's ignore RuntimeWarning), and what a plug-in prints on stderr (a worker's stdout is
-    its parent's, the results')."""
-    for action, message, category, module, lineno in reversed(filters):
-        text, where = (getattr(x, "pattern", x) or "" for x in (message, module))  # re or str
-        warnings.filterwarnings(action, text, category, where, lineno)
-    sys.stdout = sys.stderr
+def _received(spec: str, reply):
+    """A worker's reply to a run: its outcome; a worker that died or overran is the run's
+    PluginError, naming what happened."""
+    from . import sandbox
+
+    if isinstance(reply, sandbox.WorkerDied):
+        what = str(reply)
+        if "time limit" in what:
+            what += f" ({sandbox.TIME_LIMIT_ENV})"
+        return PluginError(f"controller {spec!r}: {what}")
+    status, value = reply
+    if status == "ok":
+        return value
+    if isinstance(value, UserInputError):
+        raise value  # a scenario the worker refused: the command's error, as here
+    return PluginError(f"controller {spec!r}: {sandbox.describe(value)}")
 
 
 def _outcome(p):
@@ -142,12 +153,6 @@ def _outcome(p):
         return p.run()
     except PluginError as exc:  # a plug-in failing inside its run stops that run only
         return exc
-
-
-def _in_process(cases: list[tuple], profile: bool, engine: str) -> list:
-    """A worker process's share: its cases one after another (their scenarios arrive
-    validated, pickled)."""
-    return simulate_batch(cases, 1, profile=profile, engine=engine)
 
 
 def _stamp(result, engine: str, workers: str):

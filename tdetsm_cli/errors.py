@@ -38,3 +38,10 @@ class PluginError(UserInputError):
 
     Raised inside a run (the plug-in's ``step`` raised, or returned a torque of the wrong shape
     or not finite), it stops that run; a batch or comparison records it and goes on."""
+
+
+class PluginSpecError(UserInputError):
+    """A controller spec that names no plug-in tdetsm can run: its form, a file or module
+    that is not there, a name that is not a class, a class without the protocol's methods.
+    Found before any run; the CLI exits with status 2.  (What a plug-in does when its code
+    runs, at import too, is its runs' ``PluginError``.)"""

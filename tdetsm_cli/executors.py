@@ -42,10 +42,9 @@ def run_chunk(
     """Run a chunk of ``(Run, validated scenario)`` pairs as one batch: ``(row, result or
     None)`` per run, in order.  ``keep_results`` returns the full results (for saving time
     series), else None; ``workers`` overrides the worker kind the results record."""
-    try:
-        outcomes = simulate_batch([(sc, r.controller, None) for r, sc in runs], threads=threads)
-    except Exception as exc:
-        outcomes = [exc] * len(runs)
+    # a run's failure is its own outcome (engines.py, sandbox.py): anything raised here is
+    # tdetsm's, and stops the batch with the rows written so far kept (a resume redoes these)
+    outcomes = simulate_batch([(sc, r.controller, None) for r, sc in runs], threads=threads)
     out = []
     for (r, sc), o in zip(runs, outcomes, strict=True):
         if workers and hasattr(o, "workers"):

@@ -343,10 +343,9 @@ def read_tunable(path: str | Path) -> dict:
 def declared_tunable(spec: str) -> tuple[dict, str]:
     """A plug-in's ``TUNABLE`` class attribute and where it was declared; UserInputError
     where it has none (the user passes --tunable FILE instead)."""
-    from .plugins import resolve
+    from .plugins import info
 
-    factory = resolve(spec).factory
-    declared = getattr(factory, "TUNABLE", None)
+    declared = info(spec)["tunable"]  # read by a worker process: its code never runs here
     if declared is None:
         raise UserInputError(
             f"--controller {spec}: declares no TUNABLE gains; give them with --tunable FILE "
@@ -499,9 +498,14 @@ def tune_law(
         runner.run([(box.overrides(u, sc.n), u) for u in extra], "sobol")
     trials = runner.trials[:budget] if d else runner.trials[:1]
     if not any(math.isfinite(t.cost) for t in trials):
+        failed = [t.why.partition(": ")[2] for t in trials if t.why.startswith("failed: ")]
         raise SimulationDiverged(
             f"tune {scenario} --controller {name}: every one of the {len(trials)} runs "
-            "diverged or was refused; start from gains that run",
+            + (
+                f"failed ({len(failed)} of them by the plug-in; the first: {failed[0]})"
+                if failed
+                else "diverged or was refused; start from gains that run"
+            ),
             t=math.nan,
             joint=None,
         )

@@ -200,6 +200,14 @@ def _package_dirs(path: Path) -> list[str]:
     return [str(d) for d in dict.fromkeys(dirs) if d.is_dir()]
 
 
+def _reason(exc: Exception, limit: int = 200) -> str:
+    """A loader's message on one line: its lines (real, or written as a literal backslash-n
+    as Pinocchio's are) joined, and where it is long, its end, which holds the reason."""
+    text = str(exc).replace("\\n", "\n")
+    joined = " ".join(line.strip() for line in text.splitlines() if line.strip())
+    return joined if len(joined) <= limit else "..." + joined[-limit:]
+
+
 def _visuals(robot: Robot, names: list[str]) -> tuple[list, str | None]:
     """The URDF's visual meshes in their links' frames, or ([], why not) ([], None for a
     URDF without visuals)."""
@@ -214,7 +222,7 @@ def _visuals(robot: Robot, names: list[str]) -> tuple[list, str | None]:
                 full, str(path), pin.GeometryType.VISUAL, package_dirs=_package_dirs(path)
             )
     except Exception as exc:  # Pinocchio raises plain ValueError/RuntimeError, one per file
-        return [], f"{fallback}: its visual meshes cannot be loaded ({str(exc)[:120]})"
+        return [], f"{fallback}: its visual meshes cannot be loaded ({_reason(exc)})"
     out = []
     total = 0
     for obj in geom.geometryObjects:

@@ -118,7 +118,7 @@ def comparison(
     paper_ref = paper_values(scenario, scenario.proposed, base)
     for row in rows:
         name = row["controller"]
-        row["label"] = controller_label(name)
+        row["label"] = controller_label(name, [r["controller"] for r in rows])
         if row["payload"] != base:
             row["label"] += f", {row['payload']:g} kg payload"
         row["ratio"] = _ratio(row["rms"], ref["rms"] if ref else None)
@@ -172,7 +172,13 @@ def order_reproduced(rows: list[dict], order: list[str]) -> bool | None:
     )
 
 
-def controller_label(name: str) -> str:
+def controller_label(name: str, among: list[str] | None = None) -> str:
+    """A controller's label: a built-in's name from registry.LABELS, a plug-in by its class
+    name, or by its whole spec where another of ``among`` has that class name too."""
     from .registry import LABELS
 
-    return LABELS.get(name, name.rpartition(":")[2])  # a plug-in by its class name
+    if name in LABELS:
+        return LABELS[name]
+    short = name.rpartition(":")[2]
+    others = [c for c in dict.fromkeys(among or []) if c != name and c not in LABELS]
+    return name if any(c.rpartition(":")[2] == short for c in others) else short

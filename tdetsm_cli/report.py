@@ -38,7 +38,14 @@ def make_console(stderr: bool = False, file: TextIO | None = None) -> Console:
     or with FORCE_COLOR: rich's own reading of NO_COLOR drops the colours but keeps bold, dim
     and italic, so the colour system is switched off instead."""
     plain = os.environ.get("NO_COLOR", "") != ""
-    return Console(stderr=stderr, file=file, color_system=None if plain else "auto")
+    return Console(
+        stderr=stderr,
+        file=file,
+        color_system=None if plain else "auto",
+        markup=False,  # every name is printed as written: styles are Text, never markup
+        emoji=False,
+        highlight=False,
+    )
 
 
 class busy:
@@ -75,7 +82,7 @@ def _plain(cell: RenderableType) -> str:
     """The text of a cell or header as printed (markup removed)."""
     if isinstance(cell, Text):
         return cell.plain
-    return Text.from_markup(cell).plain if isinstance(cell, str) else ""
+    return cell if isinstance(cell, str) else ""  # the console reads no markup
 
 
 def _lines(column: Column, header: bool = True) -> list[str]:
@@ -217,8 +224,21 @@ WIDE = 3  # columns (joints or axes) beyond which a comparison is printed a join
 PAPER = "cyan"  # the style of the paper's rows and columns
 
 
-def _diverged(row: dict) -> str:
-    return f"{row['label']}\n[red]diverged at t = {row['t']:.3f} s[/red]"
+def styled(text: str, style: str) -> Text:
+    """``text`` as written, in ``style`` (the console reads no markup: make_console)."""
+    return Text(text, style=style)
+
+
+def _stopped(row: dict) -> str:
+    """What stopped a row's run, short: its divergence's time, or that it failed (its
+    message is printed under the table)."""
+    if row.get("t") is None:
+        return "failed (below)"
+    return f"diverged at t = {row['t']:.3f} s"
+
+
+def _diverged(row: dict) -> Text:
+    return Text.assemble(row["label"], "\n", (_stopped(row), "red"))
 
 
 def _cells(row: dict, n: int) -> tuple[list[str], list[str], list[str], list[str]] | None:
@@ -265,10 +285,14 @@ def comparison_table(rep: dict, width: int = 80) -> Table:
             table.add_column(row["label"], justify="right")
             table.add_column("x", justify="right")
         for j, c in enumerate(cols):
-            line, paper = [c], [f"[{PAPER}]paper[/{PAPER}]"]
+            line: list[str | Text] = [c]
+            paper: list[str | Text] = [styled("paper", PAPER)]
             for row, got in zip(rep["rows"], per, strict=True):
                 if got is None:
-                    line += [f"[red]diverged at t = {row['t']:.3f} s[/red]" if j == 0 else "", ""]
+                    line += [
+                        styled(_stopped(row), "red") if j == 0 else "",
+                        "",
+                    ]
                     paper += ["", ""]
                 else:
                     line += [got[0][j], got[1][j]]
@@ -371,23 +395,25 @@ def print_comparison(rep: dict, console: Console) -> None:
         for r in rep["rows"]
         if r["status"] == "ok"
     )
-    console.print(f"[dim]RMS after start-up (t >= {rep['settle_time']:g} s): {after}[/dim]")
+    console.print(styled(f"RMS after start-up (t >= {rep['settle_time']:g} s): {after}", "dim"))
     for row in rep["rows"]:
         if row["status"] != "ok":
-            console.print(f"[red]{row['label']}: {row['message']}[/red]")
+            console.print(styled(f"{row['label']}: {row['message']}", "red"))
     print_condition(rep, console)
     if "paper_order" in rep:
         order = " > ".join(rep["paper_order"])
         finished = {r["controller"] for r in rep["rows"] if r["status"] == "ok"}
         missing = ", ".join(c for c in rep["paper_order"] if c not in finished)
         verdict = {
-            True: "[green]reproduced[/green]",
-            False: "[red]NOT reproduced[/red]",
-            None: f"[yellow]not checked ({missing} did not run or did not finish)[/yellow]",
+            True: styled("reproduced", "green"),
+            False: styled("NOT reproduced", "red"),
+            None: styled(f"not checked ({missing} did not run or did not finish)", "yellow"),
         }
         console.print(
-            f"Paper's order of merit (largest RMS first, every column): {order}: "
-            f"{verdict[rep['order_reproduced']]}"
+            Text.assemble(
+                f"Paper's order of merit (largest RMS first, every column): {order}: ",
+                verdict[rep["order_reproduced"]],
+            )
         )
 
 
@@ -530,7 +556,7 @@ def print_robots(rows: list[dict], console: Console) -> None:
     for r in rows:
         source = "erd" if r["source"] == "example-robot-data" else r["source"]
         table.add_row(
-            f"{r['name']}\n[dim]{source}[/dim]",
+            Text.assemble(r["name"], "\n", (source, "dim")),
             "\n".join(f"{i + 1} {name}" for i, name in enumerate(r["joints"])),
             "\n".join(f"{x:g}" for x in r["effort_limit"]),
             "\n".join(f"{x:.3g}" for x in r["velocity_limit"]),
@@ -558,13 +584,13 @@ def print_sweep(rep: dict, console: Console) -> None:
     for i, v in enumerate(rep["values"]):
         row = rep["rms"][i]
         if row is None:
-            table.add_row(f"{v:g}", f"[red]{rep['status'][i]}[/red]")
+            table.add_row(f"{v:g}", styled(rep["status"][i], "red"))
             continue
-        cells = [f"{v:g}"]
+        cells: list[str | Text] = [f"{v:g}"]
         for j, x in enumerate(row):
             star = rep["best"][j] == v
-            cells.append(f"[bold green]{_fmt(x)} *[/bold green]" if star else _fmt(x))
-        cells.append("[bold]<- best[/bold]" if rep["best_overall"] == v else "")
+            cells.append(styled(f"{_fmt(x)} *", "bold green") if star else _fmt(x))
+        cells.append(styled("<- best", "bold") if rep["best_overall"] == v else "")
         table.add_row(*cells)
     n = len(table.columns)  # the "<- best" mark stays beside the last column when split
     blocks = [*([i] for i in range(1, n - 2)), [n - 2, n - 1]]
@@ -879,7 +905,7 @@ def print_robustness(rep: dict, console: Console) -> None:
     for row in rep["controllers"]:
         share = f"{100 * row['bounded_share']:.0f} %"
         if row["median_rms"] is None:
-            table.add_row(row["label"], f"{row['bounded']}/{row['runs']}", "[red]none[/red]")
+            table.add_row(row["label"], f"{row['bounded']}/{row['runs']}", styled("none", "red"))
             table.add_row("", share, "", end_section=True)
             continue
         table.add_row(

@@ -352,7 +352,9 @@ class Robustness:
             rows.append(
                 {
                     "controller": c.controller,
-                    "label": metrics.controller_label(c.controller),
+                    "label": metrics.controller_label(
+                        c.controller, [d.controller for d in self.controllers]
+                    ),
                     "runs": len(c.status),
                     "bounded": c.count("bounded"),
                     "diverged": c.count("diverged"),

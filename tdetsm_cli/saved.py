@@ -33,6 +33,7 @@ import json
 import math
 import platform
 import re
+import sys
 from importlib import metadata
 from pathlib import Path
 
@@ -43,6 +44,8 @@ from .batchfile import Run
 from .controllers import CONTROLLERS
 from .engines import ENGINES, choose
 from .errors import UserInputError
+from .paths import printable
+from .plugins import is_builtin
 from .scenarios import LENGTH_UNITS, UNITS, Scenario, scenario_from_raw
 from .simulation import SimulationResult, simulate
 
@@ -441,8 +444,16 @@ def rerun(folder: str | Path) -> dict:
     saved run is checked whole (``load_saved``) before anything is simulated."""
     meta, arrays, sc = load_saved(folder)
     engine = meta.get("engine") or "auto"
-    _check_controller(Path(folder) / "run.json", meta["controller"], sc, engine)
-    result = simulate(sc, meta["controller"], seed=meta["seed"], engine=engine)
+    spec = meta["controller"]
+    _check_controller(Path(folder) / "run.json", spec, sc, engine)
+    if not is_builtin(spec):  # its code is about to run, as a script's would: say whose
+        print(
+            f"tdetsm: rerun: running the plug-in {printable(spec)} that "
+            f"{printable(str(Path(folder) / 'run.json'))} names (its code runs, in a worker "
+            "process)",
+            file=sys.stderr,
+        )
+    result = simulate(sc, spec, seed=meta["seed"], engine=engine)
     diff = {}
     for name in SERIES:
         a, b = arrays[name], getattr(result, name)
@@ -462,8 +473,9 @@ def rerun(folder: str | Path) -> dict:
 
 def _check_controller(path: Path, spec: str, sc: Scenario, engine: str) -> None:
     """The saved engine able to run the saved controller on its scenario, then the
-    controller found (a plug-in loaded, which runs its code), before anything is simulated."""
-    from .plugins import is_builtin, resolve
+    controller found (a plug-in's form checked, none of its code run), before anything is
+    simulated."""
+    from .plugins import check_spec, is_builtin
 
     try:
         choose(sc, spec in CONTROLLERS, engine)  # the compiled controllers: the paper's family
@@ -471,7 +483,7 @@ def _check_controller(path: Path, spec: str, sc: Scenario, engine: str) -> None:
         raise _fail(path, "engine", str(exc)) from None
     if not is_builtin(spec):
         try:
-            resolve(spec)
+            check_spec(spec)
         except UserInputError as exc:
             raise _fail(path, "controller", str(exc)) from None
 

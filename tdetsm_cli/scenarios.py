@@ -211,6 +211,8 @@ class _Table:
         return ScenarioError(f"{show_path(self.file)}: {self.loc(key)}: {paths.printable(msg)}")
 
     def has(self, key: str) -> bool:
+        """Whether the table gives ``key``, which is then one it allows (``done`` says so)."""
+        self.used.add(key)
         return key in self.table
 
     def get(self, key: str, default: Any = _MISSING) -> Any:
@@ -561,11 +563,11 @@ def _read_control(ct: _Table, path: Path, name: str, arm: _Arm) -> _Control:
     ):
         raise ct.fail("controllers", f"must be a non-empty list of names, got {_show(controllers)}")
     for c in controllers:
-        if c not in CONTROLLERS and c not in laws:  # a plug-in: it must load (plugins.py)
-            from .plugins import resolve
+        if c not in CONTROLLERS and c not in laws:  # a plug-in: its form, none of its code
+            from .plugins import check_spec
 
             try:
-                resolve(c)
+                check_spec(c)
             except UserInputError as exc:
                 raise ct.fail("controllers", str(exc)) from None
     if "tsm-lpf" in controllers and gains.lpf_cutoff is None:

@@ -351,11 +351,20 @@ def drive(loop, ctrl, reference, spec: str | None, t: np.ndarray, profile: bool 
     held to, bit for bit).  Returns the controller's logged terms (NaN where it has none) and
     its time in ``step``, s."""
     n, K = loop.n, len(t)
-    rows = [list(r) for r in reference]  # the reference's read-only rows, indexed cheaply
+    # what the controller is handed cannot change the run: the reference's rows are views of
+    # read-only copies, the measurement and the torque fresh arrays every period (y0 and tau0
+    # read-only too)
+    copies = [np.array(r, dtype=float) for r in reference]
+    for c in copies:
+        c.flags.writeable = False
+    rows = [list(c) for c in copies]  # the rows, indexed cheaply
     tau0 = np.zeros(n)  # the start-up torque (a cold start)
+    tau0.flags.writeable = False
     terms = {name: np.full((K, n), np.nan) for name in plugins.TERMS}
     if (y := loop.sense()) is None:
         return terms, 0.0
+    y = np.array(y, dtype=float)
+    y.flags.writeable = False
     _call(spec, "reset", t[0], ctrl.reset, y, tau0)
     got = loop.drive(ctrl, *rows, y, tau0, profile)
     k = got["periods"]
@@ -457,9 +466,9 @@ def _failed(spec: str | None, stage: str, tk: float, exc: BaseException):
     """A plug-in's exception as a PluginError naming it; the built-in controller's propagates."""
     if spec is None:
         raise exc
-    raise_plugin(
-        spec, f"{stage} raised at t = {tk:.4f} s: {type(exc).__name__}: {exc}{hold_note(tk)}"
-    )
+    from .sandbox import describe
+
+    raise_plugin(spec, f"{stage} raised at t = {tk:.4f} s: {describe(exc)}{hold_note(tk)}")
 
 
 class PyLoop:

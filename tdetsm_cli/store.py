@@ -115,6 +115,14 @@ def row(run: Run, sc, outcome, wall: float) -> dict:
 # -- reading, checked ------------------------------------------------------------------------
 
 
+def _not_its_run(rec: dict, run: Run) -> str | None:
+    """The first identity field (scenario, controller, seed, a parameter) of a results row
+    that is not what its run_id's run has: a row edited with its run_id kept."""
+    want = {"scenario": run.scenario, "controller": run.controller, "seed": str(run.seed)}
+    want.update({k: _value(v) for k, v in run.params.items()})
+    return next((k for k, v in want.items() if rec.get(k) != v), None)
+
+
 def read_text(path: Path, limit: int) -> str:
     """A file's text: at most ``limit`` bytes (checked before it is read) of UTF-8."""
     return decode(path, read_bytes(path, limit))
@@ -494,7 +502,7 @@ class Results:
             raise UserInputError(f"{exc}: use --fresh to start over or another --out") from None
         kept: list[str] = []
         head: list[str] | None = None
-        ids = {r.run_id for r in self.batch.runs}
+        ids = {r.run_id: r for r in self.batch.runs}
         for line, raw, values, why in records(text):
             if head is None:
                 if values != self.columns:
@@ -511,6 +519,8 @@ class Results:
                 problem = f"run {rec['run_id']} again"
             if not problem and rec["run_id"] not in ids:
                 problem = f"run {rec['run_id']} is not one of this batch's"
+            if not problem and (wrong := _not_its_run(rec, ids[rec["run_id"]])):
+                problem = f"run {rec['run_id']}'s {wrong} is not its run's (edited?)"
             if problem:
                 self.removed.append((line, problem))
                 continue
@@ -526,6 +536,8 @@ class Results:
         self.lock.acquire()
         try:
             self._check()
+            if self.path.exists() and not os.access(self.path, os.W_OK):  # before a byte moves
+                raise UserInputError(f"{self.path}: cannot be written (read-only)")
             if self.fresh and self.path.exists():
                 os.replace(self.path, self.folder / (RESULTS + ".bak"))
             _write_atomic(self.folder / META, json.dumps(self.meta, indent=1) + "\n")

@@ -599,7 +599,8 @@ class ExitStep:
 def test_a_plugin_calling_sys_exit_is_its_failure_not_a_silent_success(tmp_path, cls, says):
     (tmp_path / "ex.py").write_text(EXITING)
     out = tdetsm("run", "sim-two", "--duration", "0.2", "-c", f"ex.py:{cls}", cwd=tmp_path)
-    assert out.returncode == 2 and out.stdout == "", (out.returncode, out.stderr)
+    # its run failed: one line, exit 1 (docs/plugins.md, the exit status rule)
+    assert out.returncode == 1 and out.stdout == "", (out.returncode, out.stderr)
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "ex.py:" + cls in lines[0] and says in lines[0], lines
 
@@ -708,7 +709,7 @@ class CtrlC:
 
 def test_what_a_plugin_prints_goes_to_stderr_and_stdout_stays_the_results(tmp_path):
     (tmp_path / "noisy.py").write_text(NOISY_LAW)
-    out = tdetsm(
+    out = tdetsm_process(  # a process: the plug-in's worker writes to its stderr
         "run", "sim-one", "-c", "noisy.py:Talks", "--duration", "0.05", "--json", cwd=tmp_path
     )
     assert out.returncode == 0, out.stderr
@@ -721,17 +722,18 @@ def test_a_complex_torque_is_the_plugins_error_not_a_warning(tmp_path):
     """np.asarray(complex, float) drops the imaginary part with a ComplexWarning: refused."""
     (tmp_path / "quiet.py").write_text(QUIET_LAWS)
     out = tdetsm("run", "sim-one", "-c", "quiet.py:Complex", cwd=tmp_path)
-    assert out.returncode == 2 and out.stdout == ""
+    assert out.returncode == 1 and out.stdout == ""
     assert len(out.stderr.splitlines()) == 1
     assert "step returned complex numbers, not real torques at t = " in out.stderr
 
 
-def test_ctrl_c_in_a_plugin_is_one_line_exit_130(tmp_path):
-    """click prints an empty line before its Abort; tdetsm says one line."""
+def test_a_plugin_raising_keyboardinterrupt_is_its_failure_not_a_ctrl_c(tmp_path):
+    """A plug-in's own KeyboardInterrupt is what it does, its run's failure (exit 1); a real
+    Ctrl-C (SIGINT) exits 130 (tests/test_plugin_failures.py)."""
     (tmp_path / "quiet.py").write_text(QUIET_LAWS)
     out = tdetsm("run", "sim-one", "-c", "quiet.py:CtrlC", cwd=tmp_path)
-    assert out.returncode == 130 and out.stdout == ""
-    assert out.stderr == "tdetsm: interrupted\n"
+    assert out.returncode == 1 and out.stdout == ""
+    assert out.stderr.count("\n") == 1 and "raised KeyboardInterrupt" in out.stderr
 
 
 @pytest.mark.parametrize(

@@ -196,19 +196,42 @@ def test_no_color_means_no_escape_code_even_on_a_terminal():
     assert "\x1b" not in plain and "panda" in plain
 
 
-def test_no_color_console_prints_markup_as_plain_text(monkeypatch):
+def test_no_color_console_prints_styles_as_plain_text(monkeypatch):
+    from rich.text import Text
+
     monkeypatch.setenv("NO_COLOR", "1")
     monkeypatch.setenv("FORCE_COLOR", "1")
     console = report.make_console()
     out = io.StringIO()
     console.file = out
     assert console.is_terminal
-    console.print("[bold]bold[/bold] [italic]italic[/italic] [dim]1.5[/dim] [red]red[/red]")
+    console.print(
+        Text.assemble(
+            ("bold", "bold"), " ", ("italic", "italic"), " ", ("1.5", "dim"), " ", ("red", "red")
+        )
+    )
     console.rule("rule")
     assert "\x1b" not in out.getvalue() and "bold italic 1.5 red" in out.getvalue()
     monkeypatch.delenv("NO_COLOR")
     out = io.StringIO()
     console = report.make_console()
     console.file = out
-    console.print("[bold]bold[/bold]")
+    console.print(report.styled("bold", "bold"))
     assert "\x1b[1m" in out.getvalue()
+
+
+@pytest.mark.parametrize(
+    "name", ["[/]", "[bold red]x", ":thumbs_up:", "[link=file:///etc/passwd]click[/link]"]
+)
+def test_the_console_prints_every_name_as_written(name):
+    """Names are not markup: no style, no emoji, no link is made of them (issue 22, 5)."""
+    console = report.make_console()
+    out = io.StringIO()
+    console.file = out
+    console.print(name)
+    table = report.Table(title=name)
+    table.add_column(name)
+    table.add_row(name)
+    report.print_table(table, console)
+    text = out.getvalue()
+    assert text.count(name) >= 3 and "\x1b]8" not in text and "\U0001f44d" not in text

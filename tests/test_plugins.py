@@ -70,6 +70,10 @@ PLUGINS = textwrap.dedent('''
     class NoStep:
         def __init__(self, n): pass
         def reset(self, y0, tau0): pass
+
+    def make_law(n):
+        open("called-make_law", "w").close()  # a marker: it must never be called
+        return NoStep(n)
 ''')
 
 
@@ -306,10 +310,15 @@ def test_nothing_handed_to_a_plugin_reaches_the_model(plugin_file):
     over what it was handed leaves the run as it was."""
     import sys
 
+    from tdetsm_cli import plugins
+
     sc = load_scenario("sim-two", SHORT)
     spec = f"{plugin_file}:Spy"
-    a = simulate(sc, spec)
-    mod = next(m for k, m in sys.modules.items() if k.startswith("tdetsm_plugin_laws"))
+    # here, in this process, to see what it was handed (tdetsm runs a spec in a worker
+    # process, sandbox.py, whose run is held equal to this one below)
+    plugin = plugins.resolve(spec)
+    mod = sys.modules[plugin.factory.__module__]
+    a = simulate(sc, plugins.build(plugin, sc))
     seen = list(mod.SEEN)
     mod.SEEN.clear()
     kind, init = seen[0]
@@ -325,9 +334,12 @@ def test_nothing_handed_to_a_plugin_reaches_the_model(plugin_file):
     assert [k for k, _ in seen[1:]].count("reset") == 1
     # the run is the same with a plug-in that does not scribble: what it was handed was its own
     mod.Spy.SCRIBBLE = False
-    b = simulate(sc, spec)
+    b = simulate(sc, plugins.build(plugin, sc))
     mod.Spy.SCRIBBLE = True
     assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+    c = simulate(sc, spec)  # in a worker process, scribbling: the same run, to the bit
+    assert np.array_equal(a.q, c.q) and np.array_equal(a.tau, c.tau)
+    assert c.workers == "processes"
     assert np.isnan(a.n_hat).all()  # Spy has no TDE terms to log
 
 
@@ -371,10 +383,10 @@ def test_a_plugin_failing_in_its_run_is_named(plugin_file):
         ("{dir}/nowhere.py:Law", "no file"),
         ("{file}:Missing", "no Missing in"),
         ("{file}:NoStep", "does not meet the controller protocol: no method step"),
-        ("no_such_module_here:Law", "cannot import no_such_module_here"),
+        ("no_such_module_here:Law", "cannot find module no_such_module_here"),
         ("pidd", "unknown controller 'pidd'"),
-        ("{file}:WrongShape", "shape (3,)"),
-        ("{file}:ReturnsNaN", "not finite"),
+        ("{file}:make_law", "make_law in"),  # a function: refused before anything is called
+        ("os:system", "not a class"),  # imported in a worker (the stdlib), never called
     ],
 )
 def test_a_bad_controller_spec_is_one_line_exit_2_nothing_written(
@@ -397,6 +409,24 @@ def test_a_bad_controller_spec_is_one_line_exit_2_nothing_written(
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and spec in lines[0] and says in lines[0], out.stderr
     assert not out_dir.exists() and out.stdout == ""
+    assert not (tmp_path / "called-make_law").exists()
+
+
+@pytest.mark.parametrize(
+    "spec, says", [("{file}:WrongShape", "shape (3,)"), ("{file}:ReturnsNaN", "not finite")]
+)
+def test_a_plugin_that_fails_in_its_run_is_one_line_exit_1_nothing_written(
+    plugin_file, tmp_path, spec, says
+):
+    spec = spec.format(file=plugin_file)
+    out_dir = tmp_path / "out"
+    out = tdetsm(
+        "run", "sim-two", "--duration", "0.2", "-c", spec, "--out", str(out_dir), cwd=tmp_path
+    )
+    assert out.returncode == 1, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and spec in lines[0] and says in lines[0], out.stderr
+    assert not out_dir.exists() and out.stdout == ""
 
 
 def test_compare_prints_the_other_rows_when_a_plugin_fails(plugin_file, tmp_path):
@@ -410,7 +440,7 @@ def test_compare_prints_the_other_rows_when_a_plugin_fails(plugin_file, tmp_path
         f"hsia,tsm,{plugin_file}:Raises",
         cwd=tmp_path,
     )
-    assert out.returncode == 2
+    assert out.returncode == 1  # the rule: the whole result, then one line, exit 1
     rows = {r["controller"]: r for r in json.loads(out.stdout)["rows"]}
     assert rows["hsia"]["status"] == rows["tsm"]["status"] == "ok"
     assert rows["tsm"]["engine"] == "compiled"

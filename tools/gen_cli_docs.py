@@ -100,11 +100,14 @@ tdetsm --version                              # tdetsm 0.1.0: the installed vers
   to N threads of the compiled core, or to N worker processes for runs that hold the GIL
   (plug-ins, the Python engine); by default the machine's cores. Each run is independent and
   deterministic, so the numbers do not depend on N.
-- **Exit status:** 0 done; 1 a run diverged or failed (it says when, on which joint and why),
-  `compare` where every row diverged, `rerun` where an array differs; 2 a user error (a bad
-  option, file or field, or a plug-in that fails), one line on stderr, nothing on stdout and
-  nothing written; 130 interrupted (Ctrl-C). In `compare`, a controller that diverges gets a
-  marked row and the others still run. A negative time in a message is the start-up hold.
+- **Exit status:** 0 done (a divergence is a result: `compare` marks its row and runs the
+  others); 1 a run failed (a plug-in's failure: the whole result is printed and written
+  first, then one line says how many failed and the first reason), the run of `run` diverged
+  (it says when, on which joint and why), every run of `compare` diverged, or `rerun` found
+  an array that differs; 2 a user error (a bad option, file or field, a spec that names no
+  class with `reset` and `step`), found before anything runs: one line on stderr, nothing on
+  stdout and nothing written; 130 interrupted (Ctrl-C), 143 terminated (SIGTERM), no worker
+  process left. A negative time in a message is the start-up hold.
 - **Start-up time:** the commands import numpy, Pinocchio, scipy and matplotlib only when they
   need them. `tdetsm --help`, `--version` and a completion start in under 0.1 s, `list` in
   about 0.2 s (listing the controllers imports numpy), and `robots` in about 0.3 s
