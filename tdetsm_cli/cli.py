@@ -1428,14 +1428,9 @@ def _on_sigterm(signum, frame) -> None:
 def main(argv: list[str] | None = None) -> None:
     """Entry point: run the CLI, turning tdetsm's own errors into one line and an exit status.
     SIGTERM stops it as Ctrl-C does (exit 143, 130 for Ctrl-C); either way no worker process
-    is left behind (sandbox.shutdown)."""
-    from .sandbox import shutdown
-
+    is left behind (sandbox.py kills them at exit, and they die with this process)."""
     signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        _guarded(argv)
-    finally:
-        shutdown()
+    _guarded(argv)
 
 
 def _guarded(argv: list[str] | None) -> None:

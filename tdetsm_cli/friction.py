@@ -27,7 +27,9 @@ Should those flips go round in a circle, every assignment of modes to the joints
 friction is tried in a fixed order (3^m small solves for m such joints, rare).  Should
 none be consistent (the hysteresis F_s > F(v) can make coupled joints' conditions contradict
 each other), each joint's level is fixed whatever its mode, which makes the conditions those of
-a strictly convex problem with exactly one solution, and the search is run again.  A stuck
+a strictly convex problem with exactly one solution, and the search is run again.  Where
+round-off leaves every assignment of that problem inconsistent by a hair (a joint at the very
+edge of sticking), the least inconsistent one is its solution (``CONVEX_TOLERANCE``).  A stuck
 joint's velocity is exactly zero, so its position does not move by a single bit.
 """
 
@@ -38,6 +40,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from ._core import CONVEX_TOLERANCE as _CONVEX_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -75,6 +79,9 @@ class JointFriction:
 
 
 ACTIVE_SET_MAX_ITER = 50
+# The convex fallback's tolerance, relative to the step's impulse scale: defined once, in the
+# compiled core (core/friction.hpp, which says why), for both implementations.
+CONVEX_TOLERANCE = _CONVEX_TOLERANCE
 # The most joints an arm with dry friction may have: the exact stick/slip solve's last resort
 # (after the active set cycles) tries every assignment of modes to the joints, 3^n of them,
 # each a solve of n equations.  At 12 joints that is 5.3e5 solves, seconds, once in a rare
@@ -176,6 +183,18 @@ class FrictionSolver:
             ]
             return v_next, p, bad
 
+        def violation(mode, v_next, p, fixed) -> float:
+            """How far an assignment is from consistent, in impulse units (N m s): a slider
+            going the wrong way by its M_ii |v|, a stuck joint by its excess over the bound."""
+            worst = 0.0
+            for i in rng:
+                if mode[i] != 0.0:
+                    x = 0.0 if smooth[i] else -v_next[i] * mode[i] * Ms[i][i]
+                else:
+                    x = abs(p[i]) - level(i, 0.0, fixed)
+                worst = max(worst, x)
+            return worst
+
         def level(i, m, fixed):
             """The dry-friction impulse bound of joint i in mode m (see the module docstring);
             ``fixed``: the same bound whatever the mode (the convex fallback)."""
@@ -207,12 +226,21 @@ class FrictionSolver:
             # assignment of modes to the joints with dry friction (the others slide, +1), in a
             # fixed order, and take the first consistent one.
             dry = [i for i in rng if not smooth[i]]
+            least, least_mode = math.inf, None
             for modes in itertools.product((0.0, 1.0, -1.0), repeat=len(dry)):
                 for i, m in zip(dry, modes, strict=True):
                     mode[i] = m
                 v_next, p, bad = attempt(mode, fixed)
                 if not bad:
                     return v_next, p
+                if fixed and (x := violation(mode, v_next, p, fixed)) < least:
+                    least, least_mode = x, list(mode)
+            # the convex problem has one solution: round-off alone can leave every assignment
+            # inconsistent, and then by a hair (CONVEX_TOLERANCE)
+            scale = max(max(abs(x) for x in Mvf), max(hFs))
+            if least_mode is not None and least <= CONVEX_TOLERANCE * scale:
+                v_next, p, _ = attempt(least_mode, fixed)
+                return v_next, p
             return None
 
         found = None if fixed else search(False)

@@ -289,15 +289,14 @@ def test_2_a_plugins_failure_is_its_row_and_every_other_row_completes(here):
 @pytest.mark.parametrize(
     "args",
     [
-        ["run", "s.toml", "-c", "hostile.py:OsExit"],
-        ["run", "s.toml", "-c", "hostile.py:RaisesBase", "--out", "saved"],
+        ["run", "s.toml", "-c", "hostile.py:OsExit", "--out", "saved"],
         ["sweep", "s.toml", "-c", "hostile.py:Aborts", "--gamma", "0.5,1"],
         ["tune", "s.toml", "-c", "hostile.py:Raises", "--budget", "8"],
         ["robustness", "s.toml", "--controllers", "tsm,hostile.py:RaisesNoStr", "--runs", "2"],
         ["bench", "s.toml", "-c", "hostile.py:Exits"],
         ["league", "s.toml", "-c", "hostile.py:RaisesBase", "--budget", "8"],
     ],
-    ids=lambda a: a[0] + ("-out" if "--out" in a else ""),
+    ids=lambda a: a[0],
 )
 def test_2_every_command_says_a_failed_plugin_in_one_line_and_exits_1(here, tmp_path, args):
     for name in ("hostile.py", "s.toml"):

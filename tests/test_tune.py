@@ -102,27 +102,16 @@ def test_puma_tuned_gains_are_of_the_order_of_the_papers(tuned):
 
 
 @needs_core
-def test_tuned_proposed_control_beats_hsia_with_the_same_gains(tuned):
-    rep = tuned["ur5"]
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_tuned_proposed_control_beats_hsia_with_the_same_gains(tuned, robot):
+    """On every machine: panda's once turned on a friction step that round-off made
+    inconsistent on some CPUs (glibc's non-FMA exp), where the run stopped, the M_bar
+    search ended elsewhere and no pair of the grid helped (friction.CONVEX_TOLERANCE).
+    .ci/run runs this file again with glibc's FMA kernels switched off."""
+    rep = tuned[robot]
     assert rep["tsm_helped"]
     assert np.all(np.array(rep["rms_tsm"]) < np.array(rep["rms_hsia"]))
     assert rep["k_p"] == 100.0 and rep["k_d"] == 20.0  # wn = 10, zeta = 1
-
-
-@needs_core
-def test_on_panda_the_guideline_either_helps_or_says_it_gives_hsias_law(tuned):
-    """panda's M_bar search ends near its loop's stability limit, where the last probes'
-    outcome turns on round-off: on one machine a pair of the grid helps, on another (an AMD
-    EPYC, AVX2 without AVX-512) none is quiet there (issue 23).  Either way the report holds
-    what it did: better than Hsia's law on every joint where the TSM term helped, else
-    beta = 0, Hsia's law itself, to the bit."""
-    rep = tuned["panda"]
-    tsm, hsia = np.array(rep["rms_tsm"]), np.array(rep["rms_hsia"])
-    if rep["tsm_helped"]:
-        assert np.all(tsm < hsia)
-    else:
-        assert rep["beta"] == 0.0 and rep["gamma"] == 1.0 and np.array_equal(tsm, hsia)
-        assert all(g["score"] >= 1.0 for g in rep["grid"])
 
 
 @needs_core

@@ -333,6 +333,7 @@ NB_MODULE(_core, m) {
   for (int i = 0; i < tdetsm::N_TERM_KINDS; ++i) kinds[tdetsm::TERM_KINDS[i]] = nb::int_(i);
   m.attr("TERM_KINDS") = kinds;
   m.attr("MAXJ") = MAXJ;
+  m.attr("CONVEX_TOLERANCE") = tdetsm::CONVEX_TOLERANCE;
 
   nb::class_<tdetsm::Plant>(
       m, "Plant",

@@ -9,6 +9,14 @@
 
 namespace tdetsm {
 
+// The convex fallback's tolerance, relative to the step's impulse scale (the largest of
+// |M v_free| and h F_s): where round-off leaves every assignment of modes inconsistent by a
+// hair (a joint at the very edge of sticking: its stuck impulse over its bound, its sliding
+// velocity of the wrong sign, by a few ulps each), the least inconsistent assignment is the
+// strictly convex problem's one solution.  Without it such a step failed on some CPUs and not
+// on others (glibc's FMA kernels round exp differently).  friction.py reads it from here.
+constexpr double CONVEX_TOLERANCE = 1e-10;
+
 struct Friction {
   int n = 0;
   double B[MAXJ], Fc[MAXJ], Fs[MAXJ], vs[MAXJ];  // viscous, Coulomb, breakaway, Stribeck speed
@@ -136,6 +144,20 @@ struct FrictionSolver {
       }
       return ok;
     };
+    // how far an assignment is from consistent, in impulse units (friction.py's violation),
+    // after attempt() has set v_next and p for it
+    auto violation = [&](const double* mode, bool fixed) {
+      double worst = 0.0;
+      for (int i = 0; i < n; ++i) {
+        double x;
+        if (mode[i] != 0.0)
+          x = smooth[i] ? 0.0 : -v_next[i] * mode[i] * Ms[i][i];
+        else
+          x = std::fabs(p[i]) - level(i, 0.0, fixed);
+        worst = x > worst ? x : worst;  // Python's max(worst, x)
+      }
+      return worst;
+    };
     auto finish = [&]() {
       for (int i = 0; i < n; ++i) {
         p_visc[i] = -hB[i] * v_next[i];
@@ -169,6 +191,8 @@ struct FrictionSolver {
       long total = 1;
       for (int i = 0; i < n; ++i) total *= smooth[i] ? 1 : 3;
       const double values[3] = {0.0, 1.0, -1.0};
+      double least = INFINITY, least_mode[MAXJ];
+      bool have = false;
       for (long c = 0; c < total; ++c) {
         long r = c;
         for (int i = n - 1; i >= 0; --i) {
@@ -177,6 +201,26 @@ struct FrictionSolver {
           r /= 3;
         }
         if (attempt(mode, fixed, bad)) return true;
+        if (fixed) {
+          const double x = violation(mode, fixed);
+          if (x < least) {
+            least = x;
+            have = true;
+            for (int i = 0; i < n; ++i) least_mode[i] = mode[i];
+          }
+        }
+      }
+      // the convex problem has one solution: round-off alone can leave every assignment
+      // inconsistent, and then by a hair (friction.py's CONVEX_TOLERANCE)
+      double scale = 0.0;
+      for (int i = 0; i < n; ++i) {
+        const double a = std::fabs(Mvf[i]);
+        scale = a > scale ? a : scale;
+      }
+      for (int i = 0; i < n; ++i) scale = hFs[i] > scale ? hFs[i] : scale;
+      if (have && least <= CONVEX_TOLERANCE * scale) {
+        attempt(least_mode, fixed, bad);
+        return true;
       }
       return false;
     };
