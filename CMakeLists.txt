@@ -44,3 +44,4 @@ install(TARGETS _core LIBRARY DESTINATION tdetsm_cli)
 # the shipped robots and scenarios travel inside the package (paths.py looks there first)
 install(DIRECTORY urdf/ DESTINATION tdetsm_cli/data/urdf)
 install(DIRECTORY scenarios/ DESTINATION tdetsm_cli/data/scenarios)
+install(DIRECTORY docs/examples/ DESTINATION tdetsm_cli/data/examples)  # tdetsm examples

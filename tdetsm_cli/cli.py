@@ -15,6 +15,7 @@ import contextlib
 import csv
 import json
 import os
+import re
 import signal
 import sys
 import warnings
@@ -199,6 +200,55 @@ def _overrides(**options) -> tuple[dict, dict]:
     return values, origin
 
 
+SET_KEY = r"[A-Za-z_][A-Za-z0-9_-]*(\.[A-Za-z_][A-Za-z0-9_-]*)+"  # a dotted scenario key
+
+
+class Setting(click.ParamType):
+    """--set KEY=VALUE: a dotted scenario key and a TOML value (a number, a list [1, 2], true,
+    a quoted string; a bare word is a string), checked by the scenario's reader as if the file
+    held it."""
+
+    name = "KEY=VALUE"
+
+    def convert(self, value, param, ctx):
+        import tomllib
+
+        key, eq, text = value.partition("=")
+        key = key.strip()
+        if not eq or not re.fullmatch(SET_KEY, key):
+            self.fail(
+                f"{value!r}: expected KEY=VALUE with a dotted scenario key (control.k_p=2000, "
+                "control.options.phi=0.01, friction.coulomb=[5, 3])",
+                param,
+                ctx,
+            )
+        try:
+            parsed = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            parsed = text.strip()  # a bare word: a name, a path
+        return key, parsed
+
+
+SET = click.option(
+    "--set",
+    "settings",
+    type=Setting(),
+    multiple=True,
+    help="Set any scenario key, as the file would: --set control.k_p=2000 --set "
+    "control.options.phi=0.01 (repeat; a TOML value; checked like the file's).",
+)
+
+
+def _with_settings(values: dict, origin: dict, settings) -> tuple[dict, dict]:
+    """The overrides of the options and --set together; a key given by both is refused."""
+    values, origin = dict(values), dict(origin)
+    for key, value in settings or ():
+        if key in values:
+            raise UserInputError(f"--set {key}: given by {origin[key]} too (give it once)")
+        values[key], origin[key] = value, f"--set {key}"
+    return values, origin
+
+
 _KIND_TYPES = {  # the click type of each kind of registry parameter (params.Kind)
     "per-joint": NUMBERS,
     "number": float,
@@ -235,7 +285,14 @@ def _sweep_options(f):
     """The sweep's options, one per sweepable registry parameter: its flag, VALUES."""
     for p in reversed(params.SWEEPABLE):
         f = click.option(p.flag, f"{p.name}_values", metavar="VALUES", help=p.sweep_help)(f)
-    return f
+    return click.option(
+        "--param",
+        "param_values",
+        metavar="KEY=VALUES",
+        help="Any numeric scenario key and its values: --param control.k_p=400:2500:300, "
+        "--param control.options.phi=0.001,0.01 (a plug-in's option), one number for every "
+        "joint.",
+    )(f)
 
 
 def scenario_options(f):
@@ -243,6 +300,7 @@ def scenario_options(f):
     for decorator in reversed(
         [
             *(_param_option(p) for p in params.CLI),
+            SET,
             JSON,
         ]
     ):
@@ -328,6 +386,32 @@ def list_cmd():
         _say(entry(f"  {name}", desc, 15))
 
 
+@cli.command(short_help="Copy the worked examples (a batch study, a plug-in) to a folder.")
+@click.argument("folder", type=click.Path(file_okay=False), default="tdetsm-examples")
+def examples(folder):
+    """Copy the examples the docs use into FOLDER (default: tdetsm-examples): study.toml (a
+    batch study) and boundary_layer.py (a plug-in law).  They ship with tdetsm, so this works
+    from any folder; a file of the same name already there is refused, nothing written.
+
+    Example: tdetsm examples ex && tdetsm batch ex/study.toml --out study
+    """
+    from .paths import data_dir
+
+    files = sorted(p for p in data_dir("examples").iterdir() if p.suffix in (".toml", ".py"))
+    dest = Path(folder)
+    if dest.exists() and not dest.is_dir():
+        raise UserInputError(f"{printable(folder)}: not a folder")
+    clash = [f.name for f in files if (dest / f.name).exists()]
+    if clash:
+        raise UserInputError(
+            f"{printable(str(dest / clash[0]))}: exists already: give a new or empty folder"
+        )
+    dest.mkdir(parents=True, exist_ok=True)
+    for f in files:
+        write_whole(dest / f.name, f.read_text(encoding="utf-8"))
+        _say(str(dest / f.name))
+
+
 @cli.command(short_help="List the robots, their joints and limits.")
 @JSON
 def robots(as_json):
@@ -377,7 +461,8 @@ def run(scenario, controller, out, as_json, **opts):
     from .scenarios import load_scenario
     from .simulation import simulate
 
-    values, origin = _overrides(**opts)
+    settings = opts.pop("settings")
+    values, origin = _with_settings(*_overrides(**opts), settings)
     sc = load_scenario(scenario, values, origin)
     _seed_note(sc, opts["seed"])
     try:
@@ -385,6 +470,10 @@ def run(scenario, controller, out, as_json, **opts):
     except PluginError as exc:  # its run failed: nothing to print or save
         _runs_failed([str(exc)])
         raise
+    except SimulationDiverged as exc:  # with the paper's condition where it is broken
+        from .condition import divergence_hint
+
+        raise SimulationDiverged(str(exc) + divergence_hint(sc), t=exc.t, joint=exc.joint) from None
     rep = metrics.comparison(sc, {controller: res})
     if out:
         replaced = (Path(out) / "run.json").exists()
@@ -610,7 +699,8 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     """
     from . import metrics, report, studies
 
-    values, origin = _overrides(**opts)
+    settings = opts.pop("settings")
+    values, origin = _with_settings(*_overrides(**opts), settings)
     names = controller_list(controllers)
     if plot_file:  # refused before the runs: its suffix, its folder
         from . import plots
@@ -693,6 +783,7 @@ def compare(scenario, controllers, plot_file, workers, as_json, payload, **opts)
     help="With a plug-in --controller: a TOML file of [tunable.NAME] tables (docs/plugins.md).",
 )
 @click.option("--duration", type=float, help="Trajectory time to simulate, s.")
+@SET
 @click.option(
     "--guard",
     is_flag=True,
@@ -715,6 +806,7 @@ def tune_cmd(
     method,
     tunable_file,
     duration,
+    settings,
     guard,
     workers,
     as_json,
@@ -773,6 +865,7 @@ def tune_cmd(
         )
     if duration is not None:
         values["run.duration"], origin["run.duration"] = duration, "--duration"
+    values, origin = _with_settings(values, origin, settings)
     if law is not None:
         _tune_law(
             scenario, robot, law, budget, method, tunable_file, values, write_file, workers, as_json
@@ -799,6 +892,8 @@ def tune_cmd(
         _say(tuning.toml_snippet(rep))
         if write_file:
             _say(f"saved: {write_file}")
+    if (note := tuning.lemma2_note(rep)) and not guard:
+        _warn(note)
 
 
 @cli.command("league", short_help="Every law, tuned the same way, on a frozen suite of plants.")
@@ -934,7 +1029,7 @@ def _tune_law(
     from . import lawtune, report, studies
 
     values = dict(values)
-    origin = {k: "--duration" for k in values}
+    origin = {k: "--duration" if k == "run.duration" else f"--set {k}" for k in values}
     if robot:
         values["robot.urdf"], origin["robot.urdf"] = robot, "--robot"
     _check_write(write_file, target)
@@ -1062,25 +1157,41 @@ def view(runs, output, magnify, fps, layout):
 @_sweep_options
 @click.option("--controller", "-c", type=CONTROLLER, default="tsm", show_default=True)
 @_param_options("duration", "payload", "robot", brief=True)
+@SET
 @WORKERS
 @JSON
 def sweep(scenario, controller, workers, as_json, **opts):
-    """One run per value of gamma, beta or an M_bar scale: RMS per column against the value.
+    """One run per value of gamma, beta, an M_bar scale or any numeric key: RMS per column
+    against the value.
 
-    gamma = 0 is the sliding-mode law (33), gamma = 1 Jin's law (32).
+    gamma = 0 is the sliding-mode law (33), gamma = 1 Jin's law (32).  --param KEY=VALUES
+    sweeps any numeric scenario key, a plug-in's control.options included.
 
     Example: tdetsm sweep scara-circle --gamma 0:1:0.1
     """
     from . import report, studies
 
-    given = [(p, text) for p in params.SWEEPABLE if (text := opts.pop(f"{p.name}_values"))]
+    given = [
+        (p.sweep_name, text) for p in params.SWEEPABLE if (text := opts.pop(f"{p.name}_values"))
+    ]
+    if (text := opts.pop("param_values")) is not None:
+        key, eq, text = text.partition("=")
+        if not eq or not re.fullmatch(SET_KEY, key.strip()):
+            raise click.UsageError(
+                f"--param {key}{eq}{text}: expected KEY=VALUES with a dotted scenario key "
+                "(control.k_p=400:2500:300)"
+            )
+        given.append((key.strip(), text))
     if len(given) != 1:
         flags = ", ".join(p.flag for p in params.SWEEPABLE)
-        raise click.UsageError(f"give exactly one of {flags}")
-    swept, text = given[0]
-    param = swept.sweep_name
-    values = studies.parse_values(text, f"--{param}")
-    over, origin = _overrides(**opts)  # the fixed ones: --duration, --payload, --robot
+        raise click.UsageError(f"give exactly one of {flags}, --param KEY=VALUES")
+    param, text = given[0]
+    values = studies.parse_values(text, f"--param {param}" if "." in param else f"--{param}")
+    settings = opts.pop("settings")
+    # the fixed ones: --duration, --payload, --robot, --set
+    over, origin = _with_settings(*_overrides(**opts), settings)
+    if param in over:
+        raise UserInputError(f"--set {param}: it is the swept key (drop it from --set)")
     with _busy(as_json, f"sweeping {param} over {len(values)} values ..."):
         rep = studies.sweep(
             scenario, param, values, over, origin, controller=controller, workers=workers
@@ -1135,6 +1246,7 @@ def _range_options(f):
     "[batch.set] for values every run takes; combines with the range options.",
 )
 @_param_options("duration", brief=True)
+@SET
 @click.option(
     "--plot",
     "plot_file",
@@ -1157,7 +1269,7 @@ def robustness(scenario, controllers, runs, box_file, plot_file, workers, as_jso
     from . import report, studies
     from . import robustness as study
 
-    over, origin = _overrides(duration=opts.pop("duration"))
+    over, origin = _with_settings(*_overrides(duration=opts.pop("duration")), opts.pop("settings"))
     ranges = {flag: opts.pop(name) for flag, (name, _) in RANGES.items()}
     names = controller_list(controllers)
     if plot_file:  # refused before the runs: its suffix, its folder

@@ -60,3 +60,17 @@ def tde_condition(sc: Scenario, m_bar: np.ndarray | None = None) -> dict:
     of its control instants where the norm is below 1}; M_bar the scenario's unless given."""
     norms = lemma2_norms(sc, trajectory_poses(sc), m_bar)
     return {"max": float(norms.max()), "share_below_1": float(np.mean(norms < 1.0))}
+
+
+def divergence_hint(sc: Scenario) -> str:
+    """What a divergence message adds where the scenario's M_bar breaks Lemma 2 somewhere on
+    the trajectory ("" where it holds throughout): the paper's condition is sufficient, so a
+    broken one is a hint, not the cause."""
+    got = tde_condition(sc)
+    if got["max"] < 1.0:
+        return ""
+    return (
+        f"; the TDE condition (Lemma 2) is broken at the scenario's M_bar: max ||I - M^-1 "
+        f"M_bar|| = {got['max']:.3g} over the trajectory, below 1 on "
+        f"{100 * got['share_below_1']:.0f} % of it (a smaller M_bar, or tdetsm tune --guard)"
+    )

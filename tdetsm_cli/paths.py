@@ -37,12 +37,16 @@ _INT_RANGE = (-(2**63), 2**63 - 1)
 _PACKAGE = Path(__file__).resolve().parent
 
 
+_IN_REPOSITORY = {"examples": Path("docs") / "examples"}  # where a kind lives in a checkout
+
+
 def data_dir(kind: str) -> Path:
-    """Folder holding the ``kind`` files (``"urdf"`` or ``"scenarios"``)."""
+    """Folder holding the ``kind`` files (``"urdf"``, ``"scenarios"`` or ``"examples"``):
+    the installed package's data (CMakeLists.txt installs them), else the checkout's."""
     packaged = _PACKAGE / "data" / kind
     if packaged.is_dir():
         return packaged
-    return _PACKAGE.parent / kind
+    return _PACKAGE.parent / _IN_REPOSITORY.get(kind, Path(kind))
 
 
 def shipped_names(kind: str, suffix: str) -> list[str]:

@@ -80,14 +80,13 @@ MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 
 def run_colours(controllers: list[str]) -> list[str]:
-    """The curves' colours: each controller's own (style.py, the same in every figure and the
-    3-D replay) where the controllers tell the curves apart; where they do not (several runs
-    of one law), matplotlib's cycle, and the labels say what differs."""
+    """The curves' colours: each controller's own (style.py), the same in every figure, the
+    3-D replay and the report page.  Several curves of one law (a payload, another value of a
+    batch parameter) share its colour; their dash patterns and markers (``line_style``) and
+    their labels tell them apart."""
     from .style import colours
 
-    if len(set(controllers)) == len(controllers):
-        return colours(controllers)
-    return [f"C{k % 10}" for k in range(len(controllers))]
+    return colours(controllers)
 
 
 def line_style(k: int, markers: bool = False, colour: str | None = None) -> dict:
@@ -354,6 +353,7 @@ def sweep(folder: Path, param: str | None = None):
     lines = dict.fromkeys(
         (g["scenario"], g["controller"], *(json.dumps(g[o]) for o in others)) for g in rep["groups"]
     )
+    hues = run_colours([line[1] for line in lines])
     fig, at = _grid(len(cols))
     for i, c in enumerate(cols):
         ax = at(0, i)
@@ -378,7 +378,7 @@ def sweep(folder: Path, param: str | None = None):
                 yerr=[g["rms"][c]["std"] for g in gs],
                 capsize=2,
                 label=name,
-                **line_style(k, markers=True),
+                **line_style(k, markers=True, colour=hues[k]),
             )
         ax.set(
             title=f"RMS error {c} against {param}",

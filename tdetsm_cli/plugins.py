@@ -31,7 +31,8 @@ Specs (``--controller``, ``control.controllers``, a batch file's ``controllers``
     tsm, hsia, ...          the built-in family (controllers.py)
     NAME                    registered by an installed package under the entry-point group
                             ``tdetsm.controllers`` (``NAME = "package.module:Class"``)
-    path/to/file.py:Class   a class in a Python file (the path as given, from the working folder)
+    path/to/file.py:Class   a class in a Python file (the path as given, from the working folder;
+                            its folder goes on sys.path, so it imports the modules beside it)
     package.module:Class    a class in an importable module
 
 What trusting a plug-in means.  Running a scenario, a batch file or a saved run that names a
@@ -268,6 +269,9 @@ def _load_file(spec: str, where: str):
         raise PluginSpecError(f"controller {spec!r}: {where} is not a Python file")
     module = importlib.util.module_from_spec(found)
     sys.modules[name] = module  # dataclasses and pickling look the module up by name
+    folder = str(resolved.parent)  # its own modules beside it import, as a script's would
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
     try:
         found.loader.exec_module(module)
     except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure too

@@ -11,6 +11,7 @@ import logging
 import math
 import os
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -362,7 +363,7 @@ def load_robot(
     name_or_path: str | Path,
     *,
     gravity: float = 9.81,
-    lock=(),
+    lock: Sequence[str] = (),
     validate: bool = True,
     allow_nonphysical_inertia: bool = False,
 ) -> Robot:
@@ -408,10 +409,10 @@ def load_robot(
     lock = tuple(lock)
     if lock:
         names: list[str] | tuple[str, ...] = [model.names[j] for j in range(1, model.njoints)]
-        bad = [j for j in lock if j not in names]
-        if bad:
+        unknown = [j for j in lock if j not in names]
+        if unknown:
             raise RobotError(
-                f"{path}: lock: no movable joint {bad[0]!r} (joints: {', '.join(names)})"
+                f"{path}: lock: no movable joint {unknown[0]!r} (joints: {', '.join(names)})"
             )
         if len(set(lock)) == len(names):
             raise RobotError(f"{path}: lock: every joint would be locked")

@@ -34,6 +34,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 TIME_LIMIT = 600.0  # s, the longest one plug-in run may take before it is stopped
@@ -162,6 +163,16 @@ class Worker:
         return self.proc.poll() is None
 
 
+# Every worker is started from this one thread, which lives as long as the process: a worker
+# dies with the thread that started it (PR_SET_PDEATHSIG is the thread's, not the process's),
+# so one started from a thread of run_all would be killed when that thread ends.
+_SPAWNER = ThreadPoolExecutor(max_workers=1, thread_name_prefix="tdetsm-sandbox-spawner")
+
+
+def _spawn() -> Worker:
+    return _SPAWNER.submit(Worker).result()
+
+
 class Pool:
     """Worker processes kept for the command's life: up to ``size`` run at once; one that
     dies is replaced at the next request."""
@@ -177,7 +188,7 @@ class Pool:
                 if w.alive:
                     return w
                 w.kill()
-        return Worker()
+        return _spawn()
 
     def give_back(self, w: Worker) -> None:
         if w.alive:
@@ -256,8 +267,9 @@ def run_all(requests: list, workers: int, timeout: float | None = None) -> list:
 
 
 def _die_with_parent() -> None:
-    """The worker ends when its parent does: PR_SET_PDEATHSIG where Linux has it, and a
-    watchdog thread that sees the parent change."""
+    """The worker ends when its parent does: PR_SET_PDEATHSIG where Linux has it (fired when
+    the parent's thread that started it ends: the spawner thread, which lives as long as the
+    parent), and a watchdog thread that sees the parent change."""
     parent = os.getppid()
     with contextlib.suppress(Exception):
         import ctypes

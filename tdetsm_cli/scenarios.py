@@ -148,6 +148,7 @@ class Scenario:
 
     @property
     def n(self) -> int:
+        """Number of joints of the robot (robot.lock's removed)."""
         return self.robot.n
 
     @property

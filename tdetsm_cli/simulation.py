@@ -89,8 +89,62 @@ class SimulationResult:
     payload: float = 0.0
     wall_time: float = 0.0
     timings: dict = field(default_factory=dict)
+    space: str = "joint"  # the error's space: joint, or cartesian (a frame's position)
     engine: str = ""  # what ran it: compiled, compiled-plant or python (engines.py)
     workers: str = ""  # where: main, threads or processes (engines.py), dask (executors.py)
+
+    def __repr__(self) -> str:
+        """Short: what ran and its RMS, not the arrays (``to_dict`` has every figure)."""
+        unit = "rad" if self.output_unit == "rad" else "m"
+        rms = ", ".join(f"{x:.4g}" for x in self.rms()) if self.t.size else ""
+        return (
+            f"SimulationResult(scenario={self.scenario!r}, controller={self.controller!r}, "
+            f"engine={self.engine!r}, {self.t.shape[0]} instants x {len(self.joint_names)} "
+            f"joints, rms=[{rms}] {unit})"
+        )
+
+    @property
+    def output_unit(self) -> str:
+        """The SI unit of ``error``, ``rms`` and ``max_error``: rad (joint space) or m (a
+        frame's position, report.space = "cartesian")."""
+        return "m" if self.space == "cartesian" else "rad"
+
+    def to_dict(self) -> dict:
+        """The run's figures as plain numbers, each with its SI unit: what ``--json`` gives a
+        row, for a script."""
+        return {
+            "scenario": self.scenario,
+            "controller": self.controller,
+            "engine": self.engine,
+            "workers": self.workers,
+            "joints": list(self.joint_names),
+            "columns": list(self.columns),
+            "instants": int(self.t.shape[0]),
+            "payload_kg": self.payload,
+            "rms": {"value": self.rms().tolist(), "unit": self.output_unit},
+            "max_error": {"value": self.max_error().tolist(), "unit": self.output_unit},
+            "tau_rms": {"value": self.tau_rms().tolist(), "unit": "N m"},
+            "chattering": {"value": self.chattering().tolist(), "unit": "N m"},
+            "saturated_share": {"value": self.saturated_share().tolist(), "unit": ""},
+            "wall_s": self.wall_time,
+        }
+
+    def to_pandas(self) -> Any:
+        """The time series as a pandas DataFrame indexed by t (s): q, qd, q_des, y, tau_cmd,
+        tau per joint ("q[theta]"), SI units.  pandas is not a dependency of tdetsm: where it
+        is missing, an ImportError says what to install."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError(
+                "SimulationResult.to_pandas needs pandas (pip install pandas)"
+            ) from None
+        data = {
+            f"{name}[{joint}]": getattr(self, name)[:, j]
+            for name in ("q", "qd", "q_des", "y", "tau_cmd", "tau")
+            for j, joint in enumerate(self.joint_names)
+        }
+        return pd.DataFrame(data, index=pd.Index(self.t, name="t"))
 
     @property
     def e(self) -> np.ndarray:
@@ -167,7 +221,7 @@ def control_instants(scenario: Scenario) -> np.ndarray:
 
 def simulate(
     scenario: Scenario,
-    controller="tsm",
+    controller: str | Any = "tsm",
     *,
     seed: int | None = None,
     profile: bool = False,
@@ -650,6 +704,7 @@ def make_result(
         qdd_des=qdd_des,
         saturated=saturated,
         columns=out.columns,
+        space=out.space,
         error=error,
         payload=sc.payload,
         wall_time=wall,

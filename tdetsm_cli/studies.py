@@ -177,9 +177,16 @@ def compare_outcomes(
 
 
 def _sweep_tasks(scenario, param, values, overrides, origin, controller):
-    if param not in SWEEP_PARAMS:
-        raise UserInputError(f"unknown sweep parameter {param!r}: one of {', '.join(SWEEP_PARAMS)}")
-    key, how, _ = SWEEP_PARAMS[param]
+    if param in SWEEP_PARAMS:
+        key, how, _ = SWEEP_PARAMS[param]
+    elif "." in param:  # any dotted key (--param KEY=VALUES), the value itself
+        key, how = param, "value"
+    else:
+        raise UserInputError(
+            f"unknown sweep parameter {param!r}: one of {', '.join(SWEEP_PARAMS)}, or a "
+            "dotted scenario key"
+        )
+    flag = f"--param {key}" if key == param else f"--{param}"
     base = load_scenario(scenario, overrides, origin)
     path = str(base.path.resolve())
     tasks = []
@@ -190,7 +197,7 @@ def _sweep_tasks(scenario, param, values, overrides, origin, controller):
                 raise UserInputError(f"--{param} {v:g}: an M_bar scale must be > 0")
             value = (base.gains.m_bar * v).tolist()
         over = dict(overrides or {}, **{key: value})
-        load_scenario(scenario, over, dict(origin or {}, **{key: f"--{param} {v:g}"}))  # validate
+        load_scenario(scenario, over, dict(origin or {}, **{key: f"{flag} {v:g}"}))  # validate
         tasks.append((path, over, controller))
     return base, tasks
 
@@ -226,7 +233,7 @@ def _sweep_report(
         "scenario": base.name,
         "param": param,
         "unit": UNIT_LABELS[base.unit],
-        "param_unit": SWEEP_PARAMS[param][2],
+        "param_unit": SWEEP_PARAMS[param][2] if param in SWEEP_PARAMS else "",
         "controller": controller,
         "columns": list(base.output.columns),
         "values": list(values),

@@ -43,6 +43,7 @@ the actuators' effort limits are used: no inertia, no model.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -254,12 +255,36 @@ def toml_snippet(rep: dict) -> str:
     )
 
 
+def extends_target(path: str) -> str:
+    """What a written scenario extends: a shipped scenario by its name (a path into the
+    installed package would not travel to another machine or environment), any other file by
+    its absolute path."""
+    from .paths import data_dir
+
+    file = Path(path).resolve()
+    shipped = data_dir("scenarios").resolve()
+    return file.stem if file.parent == shipped else str(file)
+
+
+def lemma2_note(rep: dict) -> str | None:
+    """One line where the tuned M_bar breaks Lemma 2 on part of the trajectory (None where
+    it holds throughout): the gains run, but the paper's guarantee does not cover them."""
+    cond = rep["tde_condition"]
+    if cond["max"] < 1.0:
+        return None
+    return (
+        f"the tuned M_bar keeps the TDE condition (Lemma 2) on {100 * cond['share_below_1']:.0f} "
+        f"% of the trajectory only (max ||I - M^-1 M_bar|| = {cond['max']:.3g}); --guard keeps "
+        "it throughout where it can"
+    )
+
+
 def scenario_text(rep: dict) -> str:
     """A scenario file: the tuned one, extended with the tuned gains."""
     lines = [
         f"# Made by `tdetsm tune`: the scenario {printable(rep['scenario_file'])}",
         f"# with the gains of the guideline (Section 4.4) for {rep['robot']}.",
-        f"extends = {toml_string(rep['scenario_file'])}",
+        f"extends = {toml_string(extends_target(rep['scenario_file']))}",
         f"name = {toml_string(rep['scenario'] + '-' + rep['robot'] + '-tuned')}",
         "",
     ]

@@ -225,10 +225,10 @@ def test_installed_package_carries_urdfs_and_scenarios(tmp_path):
     code = (
         "import tdetsm_cli, tdetsm_cli.paths as p, pathlib; "
         "pkg = pathlib.Path(tdetsm_cli.__file__).parent; "
-        "print(p.data_dir('urdf').is_relative_to(pkg), p.data_dir('scenarios').is_relative_to(pkg))"
+        "print(*(p.data_dir(k).is_relative_to(pkg) for k in ('urdf', 'scenarios', 'examples')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
-    assert out.stdout.split() == ["True", "True"], out.stdout + out.stderr
+    assert out.stdout.split() == ["True", "True", "True"], out.stdout + out.stderr
 
 
 def test_lpf_controller_without_cutoff_is_a_user_error(tmp_path):

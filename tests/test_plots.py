@@ -272,7 +272,7 @@ def test_a_six_joint_arm_is_laid_out_three_panels_a_row(tmp_path):
 def test_each_controller_keeps_its_colour_across_figures(tmp_path):
     """hsia and tsm on sim-one: the saved runs' error figure and compare --plot's figure draw
     each controller in its own colour of style.py, the same in both (and in the replay); two
-    runs of one controller fall back to distinct colours, their labels telling them apart."""
+    runs of one controller keep its colour, their dashes and labels telling them apart."""
     from matplotlib.colors import to_hex
 
     from tdetsm_cli.simulation import run_controllers
@@ -294,5 +294,23 @@ def test_each_controller_keeps_its_colour_across_figures(tmp_path):
         )
     (c, _) = saved(tmp_path, "sim-one", "tsm", {"run.duration": 0.5, "control.gamma": 0.3}, "g3")
     twice = plots.error(plots._runs([b, c]))
-    colours = {to_hex(ln.get_color()) for ln in twice.axes[0].get_lines()[:2]}
-    assert len(colours) == 2
+    lines = twice.axes[0].get_lines()[:2]
+    assert {to_hex(ln.get_color()) for ln in lines} == {CONTROLLER_COLOURS["tsm"].lower()}
+    assert len({ln.get_linestyle() for ln in lines}) == 2
+
+
+def test_a_sweep_and_a_payload_row_draw_the_controller_in_its_own_colour(tmp_path):
+    """plot --kind sweep and compare --payload --plot: the proposed law in its colour, as in
+    every other figure (issue 23: they used matplotlib's cycle)."""
+    from matplotlib.colors import to_hex
+
+    from tdetsm_cli import studies
+    from tdetsm_cli.style import CONTROLLER_COLOURS
+
+    tsm = CONTROLLER_COLOURS["tsm"].lower()
+    sc, outcomes = studies.compare_outcomes(
+        "puma", {"run.duration": 0.3}, {}, controllers=["tsm"], payload=1.0
+    )
+    fig = plots.comparison(sc, outcomes)
+    drawn = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("tsm")]
+    assert len(drawn) == 2 and {to_hex(ln.get_color()) for ln in drawn} == {tsm}

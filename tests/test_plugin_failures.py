@@ -560,3 +560,17 @@ def test_5_joint_names_and_results_cells_are_printed_as_written(here, tmp_path):
         assert "\x1b]8" not in out.stdout and "\U0001f44d" not in out.stdout
     assert "[/]" in outs[0].stdout and ":thumbs_up:" in outs[0].stdout  # the joint's name
     assert "[bold red]x.py:Fine" in outs[2].stdout  # the controller cell of results.csv
+
+
+def test_a_pooled_worker_outlives_the_thread_that_asked_for_it(here, monkeypatch):
+    """A worker dies with the thread that started it (PR_SET_PDEATHSIG is per thread): every
+    worker is started from one long-lived thread, so one started for a batch on two workers
+    serves the next batch too, not killed when the first batch's threads end."""
+    from tdetsm_cli.engines import simulate_batch
+
+    monkeypatch.chdir(here)
+    sc = load_scenario(here / "s.toml")
+    cases = [(sc, "hostile.py:Fine", None)] * 4
+    for _ in range(3):
+        out = simulate_batch(cases, threads=2)
+        assert all(not isinstance(o, Exception) for o in out), out

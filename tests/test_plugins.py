@@ -581,3 +581,18 @@ def test_every_result_records_its_engine_and_workers(plugin_file, tmp_path):
     assert [(r.engine, r.workers) for r in got] == [("python", "processes")] * 2
     alone = simulate(moreau, "tsm", seed=2)  # the same numbers on any workers
     assert np.array_equal(got[1].q, alone.q) and alone.workers == "main"
+
+
+def test_a_plugin_file_imports_a_module_beside_it(tmp_path):
+    """Users split laws into files: `import mylaws` from a file next to mylaws.py works."""
+    (tmp_path / "mylaws.py").write_text("import numpy as np\ndef pd(e, k): return k * e\n")
+    (tmp_path / "law.py").write_text(
+        "import mylaws\n"
+        "class Law:\n"
+        "    def __init__(self, n): pass\n"
+        "    def reset(self, y0, tau0): pass\n"
+        "    def step(self, y, q_d, qd_d, qdd_d, tau_prev): return mylaws.pd(q_d - y, 400.0)\n"
+    )
+    out = tdetsm("run", "sim-one", "--duration", "0.05", "-c", "law.py:Law", "--json", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["rows"][0]["status"] == "ok"
