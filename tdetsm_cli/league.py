@@ -61,7 +61,7 @@ from .executors import CHUNK_PER_WORKER
 from .lawtune import CHATTER, SATURATED_SHARE
 from .metrics import TIMING
 from .paths import printable, read_toml
-from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
+from .scenarios import Scenario, load_scenario
 
 REFERENCE = "tsm"  # the proposed law (13) at the scenario's (the paper's) gains
 REFERENCE_KEY = "tsm, paper's gains"
@@ -312,7 +312,7 @@ def shared_ranks(stats: list[dict], diverged: list[int]) -> list[int]:
     return ranks
 
 
-def _measure(outcome, scale: float) -> dict[str, np.ndarray] | None:
+def _measure(outcome, scale: np.ndarray) -> dict[str, np.ndarray] | None:
     if isinstance(outcome, Exception):
         return None
     return {
@@ -408,7 +408,7 @@ def league(
     for at in range(0, len(cases), size):
         chunk = cases[at : at + size]
         for (sc, _, _), outcome in zip(chunk, simulate_batch(chunk, threads), strict=True):
-            measured.append(_measure(outcome, UNITS[sc.unit]))
+            measured.append(_measure(outcome, sc.column_scales))
             failures.append("" if not isinstance(outcome, Exception) else _why(outcome))
     by_row: dict[tuple[int, int], list[tuple[dict | None, str]]] = {}
     for (i, m, _, _), got, why in zip(plan, measured, failures, strict=True):
@@ -432,7 +432,8 @@ def league(
                 "scenario": entry.scenario,
                 "set": entry.set,
                 "gains_from": entry.gains,
-                "unit": UNIT_LABELS[base.unit],
+                "unit": base.unit_label,
+                "units": base.column_units,
                 "columns": list(base.output.columns),
                 "plants": len(ks),
                 "reference_diverged": lost,

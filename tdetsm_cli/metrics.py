@@ -20,9 +20,11 @@ from __future__ import annotations
 import itertools
 import math
 
+import numpy as np
+
 from .condition import tde_condition
 from .errors import SimulationDiverged
-from .scenarios import UNIT_LABELS, UNITS, Scenario
+from .scenarios import Scenario
 from .simulation import SimulationResult
 
 ERROR_DEFINITION = {
@@ -33,9 +35,11 @@ ERROR_DEFINITION = {
 }
 
 
-def _scaled(values, scale: float) -> list[float | None]:
-    """Values times scale, as JSON-able floats (None for NaN: an empty window)."""
-    return [None if math.isnan(x) else float(x) * scale for x in values]
+def _scaled(values, scale) -> list[float | None]:
+    """Values times scale (a number, or one per value), as JSON-able floats (None for NaN:
+    an empty window)."""
+    k = np.broadcast_to(np.asarray(scale, dtype=float), np.shape(values))
+    return [None if math.isnan(x) else float(x) * float(s) for x, s in zip(values, k, strict=True)]
 
 
 METRIC_NAMES = {  # a row's key -> what the tables call it
@@ -48,9 +52,10 @@ METRIC_NAMES = {  # a row's key -> what the tables call it
 TIMING = "timing"  # the one key of a --json output that differs between identical runs
 
 
-def result_row(result: SimulationResult, unit: str) -> dict:
-    """One controller's figures, errors in ``unit``."""
-    k = UNITS[unit]
+def result_row(result: SimulationResult, scales) -> dict:
+    """One controller's figures, errors per column in the report's units (``scales``: the
+    scenario's column_scales, from SI)."""
+    k = scales
     return {
         "controller": result.controller,
         "status": "ok",
@@ -98,11 +103,14 @@ def comparison(
     scenario: Scenario, outcomes: dict[str, SimulationResult | SimulationDiverged]
 ) -> dict:
     """The comparison of ``outcomes`` (controller name -> result or divergence)."""
-    unit = scenario.unit
     rows = []
     for key, o in outcomes.items():
         name, _, mass = key.partition("@")
-        row = result_row(o, unit) if isinstance(o, SimulationResult) else diverged_row(name, o)
+        row = (
+            result_row(o, scenario.column_scales)
+            if isinstance(o, SimulationResult)
+            else diverged_row(name, o)
+        )
         row["controller"] = name
         row["payload"] = float(mass) if mass else scenario.payload
         rows.append(row)
@@ -126,7 +134,9 @@ def comparison(
         row["paper_ratio"] = _ratio(row["paper_rms"], paper_ref)
     out = {
         "scenario": scenario.name,
-        "unit": UNIT_LABELS[unit],
+        "unit": scenario.unit_label,
+        "units": scenario.column_units,
+        "effort_units": scenario.effort_units,
         "columns": list(scenario.output.columns),
         "joints": list(scenario.robot.joint_names),
         "rows": rows,

@@ -39,7 +39,6 @@ from .errors import UserInputError
 from .params import PARAMS
 from .paths import writing
 from .saved import load_run
-from .scenarios import UNIT_LABELS, UNITS
 from .style import DESIRED
 from .summary import columns_and_unit, summarize
 
@@ -132,6 +131,12 @@ class SavedRun:
         self.unit = self.meta["unit"]
         self.space = self.meta["space"]
 
+    def scenario(self):
+        """The scenario the run ran (from run.json's resolved tables), for its units."""
+        from .scenarios import scenario_from_raw
+
+        return scenario_from_raw(self.meta["scenario_file"], self.meta["resolved"])
+
     def label(self, others: list[SavedRun]) -> str:
         """The controller, and the parameters that differ between the runs plotted, with
         their units."""
@@ -213,14 +218,16 @@ def tracking(runs: list[SavedRun]):
     names = labels(runs)
     hues = run_colours([r.meta["controller"] for r in runs])
     desired = {"color": DESIRED, "linestyle": (0, (4, 3)), "linewidth": 0.8, "zorder": 50}
+    slides = first.scenario().robot.prismatic
     fig, at = _grid(len(joints) + (1 if cart else 0))
     for i, name in enumerate(joints):
         ax = at(0, i)
+        k_i, unit = (1e3, "mm") if slides[i] else (DEG, "deg")  # a prismatic joint's q is a length
         # the desired curve on top, thin and dashed: the actual ones lie on it when they track
-        ax.plot(first.a["t"], first.a["q_des"][:, i] * DEG, label="desired", **desired)
+        ax.plot(first.a["t"], first.a["q_des"][:, i] * k_i, label="desired", **desired)
         for k, (r, lab) in enumerate(zip(runs, names, strict=True)):
-            ax.plot(r.a["t"], r.a["q"][:, i] * DEG, label=lab, **line_style(k, colour=hues[k]))
-        ax.set(title=f"joint {name}", xlabel="t (s)", ylabel=f"{name} (deg)")
+            ax.plot(r.a["t"], r.a["q"][:, i] * k_i, label=lab, **line_style(k, colour=hues[k]))
+        ax.set(title=f"joint {name}", xlabel="t (s)", ylabel=f"{name} ({unit})")
     if cart:  # the end-effector path in the plane of the first two axes
         ax = at(0, len(joints))
         cols = first.meta["columns"]
@@ -246,7 +253,8 @@ def _positions(run: SavedRun):
 def error(runs: list[SavedRun]):
     first = runs[0]
     cols = first.meta["columns"]
-    scale, unit = UNITS[first.unit], UNIT_LABELS[first.unit]
+    sc = first.scenario()
+    scales, units = sc.column_scales, sc.column_units
     names = labels(runs)
     hues = run_colours([r.meta["controller"] for r in runs])
     fig, at = _grid(len(cols))
@@ -254,9 +262,9 @@ def error(runs: list[SavedRun]):
         ax = at(0, i)
         for k, (r, lab) in enumerate(zip(runs, names, strict=True)):
             style = line_style(k, colour=hues[k])
-            ax.plot(r.a["t"], r.a["error"][:, i] * scale, label=lab, **style)
+            ax.plot(r.a["t"], r.a["error"][:, i] * scales[i], label=lab, **style)
         ax.axhline(0.0, color="0.6", lw=0.5, zorder=1)
-        ax.set(title=f"tracking error {c}", xlabel="t (s)", ylabel=f"e {c} ({unit})")
+        ax.set(title=f"tracking error {c}", xlabel="t (s)", ylabel=f"e {c} ({units[i]})")
     legend(fig)
     return fig
 
@@ -493,7 +501,7 @@ def figure(paths: Sequence[str | Path], kind: str | None = None, param: str | No
 
 def comparison(sc, outcomes: dict):
     """``compare --plot``: each controller's tracking error per column, in the report unit."""
-    scale, unit = UNITS[sc.unit], UNIT_LABELS[sc.unit]
+    scales, units = sc.column_scales, sc.column_units
     cols = list(sc.output.columns)
     fig, at = _grid(len(cols))
     hues = run_colours([key.partition("@")[0] for key in outcomes])
@@ -504,9 +512,9 @@ def comparison(sc, outcomes: dict):
                 name, _, mass = key.partition("@")
                 lab = f"{name}, payload = {float(mass):g} kg" if mass else name
                 style = line_style(k, colour=hues[k])
-                ax.plot(res.t, res.error[:, i] * scale, label=lab, **style)
+                ax.plot(res.t, res.error[:, i] * scales[i], label=lab, **style)
         ax.axhline(0.0, color="0.6", lw=0.5, zorder=1)
-        ax.set(title=f"{sc.name}: tracking error {c}", xlabel="t (s)", ylabel=f"e {c} ({unit})")
+        ax.set(title=f"{sc.name}: tracking error {c}", xlabel="t (s)", ylabel=f"e {c} ({units[i]})")
     legend(fig)
     return fig
 
@@ -622,6 +630,11 @@ class ResultRun(SavedRun):
         self.a = {key: getattr(result, key) for key in SERIES}
         self.unit = sc.unit
         self.space = sc.output.space
+        self._scenario = sc
+
+    def scenario(self):
+        """The scenario it ran, as it was handed."""
+        return self._scenario
 
 
 def sweep_report(rep: dict):

@@ -65,6 +65,13 @@ class busy:
         return False
 
 
+def _efforts(rep: dict) -> str:
+    """The torques' unit in a caption: N m, or N m with the prismatic joints' N named."""
+    units = rep.get("effort_units") or []
+    slides = [j for j, u in zip(rep.get("joints", []), units, strict=False) if u == "N"]
+    return f"N m (N for {', '.join(slides)}: prismatic)" if slides else "N m"
+
+
 def _fmt(x: float | None, digits: int = 4) -> str:
     if x is None:
         return "-"
@@ -367,8 +374,8 @@ def metrics_table(rep: dict) -> Table:
         title=f"{rep['scenario']}: the other metrics",
         caption=(
             f"max |e| in {rep['unit']} per column; torque RMS and chattering (rms of the "
-            "torque's second difference / 4) in N m, and the share of samples saturated, "
-            "per joint; t >= 0."
+            f"torque's second difference / 4) in {_efforts(rep)}, and the share of samples "
+            "saturated, per joint; t >= 0."
         ),
         caption_justify="left",
     )
@@ -444,9 +451,12 @@ def print_run(rep: dict, info: dict, console: Console) -> None:
             c, _fmt(row["rms"][j]), _fmt(row["rms_after_startup"][j]), _fmt(row["max"][j])
         )
     print_table(keep_values(table), console)
+    efforts = rep.get("effort_units") or ["N m"] * len(rep["joints"])
     torques = ", ".join(
-        f"{name} {_fmt(x)} N m ({n} saturated)"
-        for name, x, n in zip(rep["joints"], row["tau_rms"], row["saturation_count"], strict=True)
+        f"{name} {_fmt(x)} {u} ({n} saturated)"
+        for name, x, n, u in zip(
+            rep["joints"], row["tau_rms"], row["saturation_count"], efforts, strict=True
+        )
     )
     console.print(f"torque RMS (control periods at the torque limit): {torques}")
     print_condition(rep, console)
@@ -919,7 +929,8 @@ def print_robustness(rep: dict, console: Console) -> None:
     other = Table(
         title=f"{rep['scenario']}: the other metrics, median over the bounded runs",
         caption=f"max |e| in {rep['unit']} per column; torque RMS and chattering (rms of the "
-        "torque's second difference / 4) in N m, and the share of samples saturated, per joint.",
+        f"torque's second difference / 4) in {_efforts(rep)}, and the share of samples "
+        "saturated, per joint.",
         caption_justify="left",
     )
     for name in ("controller", "max |e|", "torque RMS", "chattering", "saturated %"):

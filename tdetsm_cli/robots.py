@@ -64,6 +64,12 @@ class Robot:
     nonphysical: tuple[str, ...] = ()
 
     @property
+    def prismatic(self) -> tuple[bool, ...]:
+        """Per joint, whether it slides (a prismatic joint: q in m, its effort in N) rather
+        than turns (revolute: rad, N m)."""
+        return tuple(j.shortname().startswith("JointModelP") for j in list(self.model.joints)[1:])
+
+    @property
     def n(self) -> int:
         """Number of joints."""
         return self.model.nv

@@ -39,7 +39,7 @@ from .engines import simulate_batch
 from .errors import PluginError, SimulationDiverged, UserInputError
 from .executors import CHUNK_PER_WORKER
 from .paths import printable, read_toml
-from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
+from .scenarios import Scenario, load_scenario
 
 # The range options: flag -> (dotted key, distribution).  A uniform range is the key's own
 # value (--friction: one factor on every friction level, viscous, Coulomb and static); a
@@ -336,10 +336,10 @@ class Robustness:
     def report(self) -> dict:
         """The ``--json`` shape: plain values, errors in the scenario's report unit."""
         sc = self.scenario
-        k = UNITS[sc.unit]
+        k = sc.column_scales
 
         def scaled(a) -> list[float] | None:
-            return None if a is None else [float(x) * k for x in a]
+            return None if a is None else [float(x) * float(s) for x, s in zip(a, k, strict=True)]
 
         def draw(i: int) -> dict:
             d = self.draws[i]
@@ -385,7 +385,10 @@ class Robustness:
             )
         return {
             "scenario": sc.name,
-            "unit": UNIT_LABELS[sc.unit],
+            "unit": sc.unit_label,
+            "units": sc.column_units,
+            "joints": list(sc.robot.joint_names),
+            "effort_units": sc.effort_units,
             "columns": list(sc.output.columns),
             "error": metrics.ERROR_DEFINITION[sc.output.space],
             "divergence_error": sc.divergence_error,

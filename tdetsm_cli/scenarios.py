@@ -126,7 +126,7 @@ class Scenario:
     plant_step: float  # s
     hold: float  # s, start-up hold phase before t = 0 (0: cold start at t = 0)
     seed: int
-    unit: str  # report unit key of UNITS
+    unit: str  # report unit key of UNITS (of a revolute joint's column, in joint space)
     settle_time: float  # s, "after start-up" RMS counts t >= settle_time
     divergence_error: float  # rad
     output: Output  # the space errors are reported in
@@ -145,6 +145,54 @@ class Scenario:
     # baseline identifies (friction.scale is the plant's departure from it, which the
     # league and robustness draw and the baselines do not see)
     friction_table: JointFriction | None = None
+    length_unit: str = "mm"  # report.length_unit: a prismatic joint's column, joint space
+
+    @property
+    def column_kinds(self) -> tuple[str, ...]:
+        """Per output column, "angle" (a revolute joint's error) or "length" (a prismatic
+        joint's, or a frame's position along an axis)."""
+        if self.output.space == "cartesian":
+            return ("length",) * len(self.output.columns)
+        return tuple("length" if p else "angle" for p in self.robot.prismatic)
+
+    @property
+    def column_scales(self) -> np.ndarray:
+        """Per output column, the factor from SI (rad, m) to the report's unit: report.unit
+        for an angle (or any column of a cartesian report), report.length_unit for a
+        prismatic joint's length."""
+        lengths = self.unit if self.output.space == "cartesian" else self.length_unit
+        return np.array([UNITS[lengths if k == "length" else self.unit] for k in self.column_kinds])
+
+    @property
+    def column_units(self) -> list[str]:
+        """Per output column, the label of its unit ("1e-3 deg", "1e-3 m")."""
+        lengths = self.unit if self.output.space == "cartesian" else self.length_unit
+        return [UNIT_LABELS[lengths if k == "length" else self.unit] for k in self.column_kinds]
+
+    @property
+    def unit_label(self) -> str:
+        """The report's unit as the tables title it: one label, or where prismatic joints'
+        columns are lengths, both and which columns are which."""
+        units = self.column_units
+        if len(set(units)) == 1:
+            return units[0]
+        slides = [
+            c for c, k in zip(self.output.columns, self.column_kinds, strict=True) if k == "length"
+        ]
+        return f"{UNIT_LABELS[self.unit]}; {UNIT_LABELS[self.length_unit]} for {', '.join(slides)}"
+
+    @property
+    def effort_units(self) -> list[str]:
+        """Per joint, the unit of its torque: N m (revolute) or N (prismatic: a force)."""
+        return ["N" if p else "N m" for p in self.robot.prismatic]
+
+    @property
+    def effort_label(self) -> str:
+        """The torques' unit as captions say it: N m, or which joints' efforts are in N."""
+        if not any(self.robot.prismatic):
+            return "N m"
+        slides = [j for j, p in zip(self.robot.joint_names, self.robot.prismatic, strict=True) if p]
+        return f"N m (N for {', '.join(slides)}: prismatic)"
 
     @property
     def n(self) -> int:
@@ -442,6 +490,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         hold=hold,
         seed=seed,
         unit=rep.unit,
+        length_unit=rep.length_unit,
         settle_time=rep.settle_time,
         divergence_error=rep.divergence_error,
         paper=paper,
@@ -922,6 +971,7 @@ class _Report:
     unit: str
     settle_time: float
     divergence_error: float
+    length_unit: str = "mm"
 
 
 def _read_report(rep: _Table, arm: _Arm) -> _Report:
@@ -942,10 +992,12 @@ def _read_report(rep: _Table, arm: _Arm) -> _Report:
         "rad" if space == "joint" else "mm",
         choices=list(UNITS) if space == "joint" else list(LENGTH_UNITS),
     )
+    # a prismatic joint's error is a length: its column in report.length_unit (joint space)
+    length_unit = rep.string("length_unit", "mm", choices=list(LENGTH_UNITS))
     settle_time = rep.number("settle_time", 1.0, lo=0.0)
     divergence_error = rep.number("divergence_error", 1.0, lo=0.0, lo_open=True)
     rep.done()
-    return _Report(output, unit, settle_time, divergence_error)
+    return _Report(output, unit, settle_time, divergence_error, length_unit)
 
 
 def _rk4_step(

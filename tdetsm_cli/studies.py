@@ -17,7 +17,7 @@ import numpy as np
 from . import metrics, params
 from .engines import simulate_batch
 from .errors import SimulationDiverged, UserInputError
-from .scenarios import UNIT_LABELS, UNITS, Scenario, load_scenario
+from .scenarios import Scenario, load_scenario
 from .simulation import simulate
 
 # option name: (scenario key, how a value becomes the override, unit), from the registry
@@ -126,7 +126,7 @@ def ensemble_rms(
     for o in outcomes:
         if isinstance(o, Exception):
             raise o
-    return np.array([o.rms() * UNITS[sc.unit] for o in outcomes])
+    return np.array([o.rms() * sc.column_scales for o in outcomes])
 
 
 def _compare_tasks(scenario, overrides, origin, controllers, payload):
@@ -205,7 +205,7 @@ def _sweep_tasks(scenario, param, values, overrides, origin, controller):
 def _sweep_report(
     base: Scenario, param: str, values: list[float], controller: str, outcomes: list
 ) -> dict:
-    k = UNITS[base.unit]
+    k = base.column_scales
     rms: list[Any] = []  # per value: a list of floats, or None where the run failed
     maxes: list[Any] = []
     status: list[str] = []
@@ -215,8 +215,8 @@ def _sweep_report(
             maxes.append(None)
             status.append(f"{'diverged' if isinstance(r, SimulationDiverged) else 'failed'}: {r}")
         else:
-            rms.append([float(x) * k for x in r.rms()])
-            maxes.append([float(x) * k for x in r.max_error()])
+            rms.append([float(x) * float(s) for x, s in zip(r.rms(), k, strict=True)])
+            maxes.append([float(x) * float(s) for x, s in zip(r.max_error(), k, strict=True)])
             status.append("ok")
     ok = [i for i, r in enumerate(rms) if r is not None]
     ncol = len(base.output.columns)
@@ -232,7 +232,8 @@ def _sweep_report(
     out = {
         "scenario": base.name,
         "param": param,
-        "unit": UNIT_LABELS[base.unit],
+        "unit": base.unit_label,
+        "units": base.column_units,
         "param_unit": SWEEP_PARAMS[param][2] if param in SWEEP_PARAMS else "",
         "controller": controller,
         "columns": list(base.output.columns),
@@ -294,7 +295,7 @@ def calibrate(
             f"{sc.path}: friction.coulomb: must be > 0 on every joint to be fitted"
         )
     ratio = sc.friction.static / fc0
-    k = UNITS[sc.unit]
+    k = sc.column_scales
     history = []
 
     def with_friction(fc):

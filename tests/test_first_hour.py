@@ -111,3 +111,33 @@ def test_the_examples_ship_and_run_from_any_folder(tmp_path):
     again = tdetsm("examples", "ex", cwd=tmp_path)
     assert again.returncode == 2 and "exists already" in again.stderr
     assert (tmp_path / "ex" / "study.toml").read_text() == "mine"
+
+
+def test_units_follow_each_joints_type(tmp_path):
+    """panda's fingers slide: their errors are lengths (report.length_unit, mm by default),
+    their efforts forces (N), in the table, --json and the figures; the arm's joints keep the
+    angle unit (issue 23: the fingers' metres were printed as if radians)."""
+    from tdetsm_cli import metrics, plots
+    from tdetsm_cli.simulation import run_controllers
+
+    over = {"robot.urdf": "panda", "run.duration": 0.3}
+    sc = load_scenario("track", over)
+    assert sc.robot.prismatic == (False,) * 7 + (True, True)
+    assert sc.column_units == ["1e-3 deg"] * 7 + ["1e-3 m"] * 2
+    res = simulate(sc, "tsm")
+    rep = metrics.comparison(sc, {"tsm": res})
+    rms = rep["rows"][0]["rms"]
+    assert rms[:7] == pytest.approx(list(res.rms()[:7] * 180e3 / 3.141592653589793), rel=1e-15)
+    assert rms[7:] == pytest.approx(list(res.rms()[7:] * 1e3), rel=1e-15)
+    assert rep["units"][-1] == "1e-3 m" and rep["effort_units"][-2:] == ["N", "N"]
+    assert rep["unit"] == "1e-3 deg; 1e-3 m for panda_finger_joint1, panda_finger_joint2"
+    um = load_scenario("track", {**over, "report.length_unit": "um"})
+    assert um.column_units[-1] == "1e-6 m" and um.column_scales[-1] == 1e6
+    fig = plots.comparison(sc, run_controllers(sc, ["tsm"]))
+    assert fig.axes[-1].get_ylabel().endswith("(1e-3 m)") and fig.axes[0].get_ylabel().endswith(
+        "(1e-3 deg)"
+    )
+    out = tdetsm("run", "track", "--robot", "panda", "--set", "report.length_unit=km", cwd=tmp_path)
+    assert out.returncode == 2 and "report.length_unit" in out.stderr
+    revolute = load_scenario("puma")
+    assert revolute.unit_label == "1e-3 deg" and revolute.effort_units == ["N m"] * 3
