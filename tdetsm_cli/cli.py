@@ -18,6 +18,7 @@ import os
 import re
 import signal
 import sys
+import threading
 import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
@@ -1541,7 +1542,8 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point: run the CLI, turning tdetsm's own errors into one line and an exit status.
     SIGTERM stops it as Ctrl-C does (exit 143, 130 for Ctrl-C); either way no worker process
     is left behind (sandbox.py kills them at exit, and they die with this process)."""
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    if threading.current_thread() is threading.main_thread():  # signals are the main thread's
+        signal.signal(signal.SIGTERM, _on_sigterm)
     _guarded(argv)
 
 
