@@ -47,6 +47,18 @@ def test_workbench_md_holds_the_generated_boxes_and_league_tables():
     assert "<!-- BEGIN league-paper -->" in current and "<!-- BEGIN boxes -->" in current
 
 
+def test_readme_holds_the_generated_results():
+    """README.md's results table and the figures its bullets quote come from the shipped
+    reproduction (docs/reproduce.json; tests/test_experiments.py holds that to the runs)."""
+    path = ROOT / "tools" / "gen_readme_results.py"
+    spec = importlib.util.spec_from_file_location("gen_readme_results", path)
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    current = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert "<!-- BEGIN results -->" in current
+    assert current == gen.generate(current), "run python tools/gen_readme_results.py"
+
+
 def test_generator_check_mode(tmp_path, monkeypatch):
     gen = _generator()
     monkeypatch.setattr(gen, "ROOT", tmp_path)

@@ -1,6 +1,8 @@
 """The paper's experiments in simulation (Section 6): SCARA circle and chaotic, PUMA with and
 without payload, and the gamma sweeps (Figs. 11, 15)."""
 
+import json
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -166,6 +168,57 @@ def test_table_5_payload_barely_changes_the_proposed_control(tables):
     change = np.abs(np.array(pay["rms"]) / np.array(base["rms"]) - 1.0)
     assert np.all(change < 0.10), change
     assert pay["paper_rms"] == [1.1, 1.2, 1.5]
+
+
+# README.md's results are generated from docs/reproduce.json (tools/gen_readme_results.py;
+# tests/test_docs.py holds the README to it).  Another machine computes the same runs with
+# other round-off (glibc's FMA or plain exp), which stick-slip amplifies: measured between two
+# machines, 3e-3 relative on puma's proposed row, 1e-2 on the SCARA's proposed columns.
+SHIPPED_RTOL = 0.02
+
+
+def _shipped_reproduction() -> dict:
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "reproduce.json"
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def test_the_shipped_reproduction_is_what_the_runs_give(tables, default_runs):
+    """Every RMS docs/reproduce.json holds (the README's table) against the runs now, within
+    SHIPPED_RTOL, and the paper's values it quotes equal to the scenarios'."""
+    shipped = {t["scenario"]: t for t in _shipped_reproduction()["tables"]}
+    now = dict(
+        tables, **{"sim-two": metrics.comparison(load_scenario("sim-two"), default_runs["sim-two"])}
+    )
+    for name, table in shipped.items():
+        rows = {(r["controller"], r["payload"]): r for r in now[name]["rows"]}
+        for r in table["rows"]:
+            got = rows[(r["controller"], r["payload"])]
+            assert got["rms"] == pytest.approx(r["rms"], rel=SHIPPED_RTOL), (name, r["controller"])
+            assert got["paper_rms"] == r["paper_rms"]
+
+
+def test_the_readmes_claims_hold_in_the_shipped_reproduction():
+    """The README's prose: the paper's order on every column; the Jin and proposed rows within
+    a factor of about 1.3 (1.34) of the paper's, but the proposed law's X on the circle (about
+    half); the gamma sweeps' minima inside (0, 1)."""
+    rep = _shipped_reproduction()
+    for t in rep["tables"]:
+        rows = {r["controller"]: r["rms"] for r in t["rows"] if r["payload"] == 0.0}
+        assert all(
+            h > j > p for h, j, p in zip(rows["hsia"], rows["jin"], rows["tsm"], strict=True)
+        )
+        for r in t["rows"]:
+            if r["controller"] == "hsia" or not r["paper_rms"] or r["payload"] != 0.0:
+                continue
+            for col, ours, paper in zip(t["columns"], r["rms"], r["paper_rms"], strict=True):
+                ratio = ours / paper
+                if (t["scenario"], r["controller"], col) == ("scara-circle", "tsm", "X"):
+                    assert 0.4 < ratio < 0.6, ratio  # "half the paper's"
+                else:
+                    assert 1 / 1.34 < ratio < 1.34, (t["scenario"], r["controller"], col, ratio)
+    assert all(0.0 < s["best_overall"] < 1.0 for s in rep["sweeps"])
 
 
 @pytest.mark.parametrize("name", ["scara-circle", "scara-chaotic"])
