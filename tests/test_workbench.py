@@ -244,3 +244,20 @@ def test_every_shipped_league_is_what_the_league_computes(suite):
     stored = _shipped(suite)
     stored.pop(TIMING, None)
     assert json.dumps(rep) == json.dumps(stored)
+
+
+@pytest.mark.slow
+def test_the_shipped_robustness_table_is_what_the_study_computes():
+    """docs/league/robustness-puma.json (docs/workbench.md's robustness table and its
+    figures) against the study run again: 128 runs, 13 s on 2 cores; every median and worst
+    RMS within 2 % (another machine's round-off, as for the league)."""
+    from tdetsm_cli import robustness as study
+
+    stored = _shipped("robustness-puma")
+    box = study.make_box()  # the default box, as the command without a range option
+    planned = study.plan("puma", box, stored["runs"], ["hsia", "jin", "tsm", "ntsm"])
+    rep = study.run_plan(planned, 2).report()
+    for got, want in zip(rep["controllers"], stored["controllers"], strict=True):
+        assert got["bounded"] == want["bounded"]
+        assert got["median_rms"] == pytest.approx(want["median_rms"], rel=0.02)
+        assert got["worst_rms"] == pytest.approx(want["worst_rms"], rel=0.02)
