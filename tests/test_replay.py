@@ -490,3 +490,27 @@ def test_nice_floor():
         1, 1, 2, 2, 5, 5, 10, 0.02, 5e5,
     ]  # fmt: skip
     assert all(math.isclose(nice_floor(x), x) for x in (1e-3, 2e-7, 5e12))
+
+
+def test_no_link_is_drawn_through_the_floor(runs, open_page, tmp_path):
+    """The floor grid is the base plane, or, where a run reaches below it (the UR5 on
+    `track` takes its tool under its base), the lowest point the run reaches (issue 23)."""
+    from tdetsm_cli.saved import load_saved
+
+    _, arrays, sc = load_saved(runs["ur5"])
+    model = sc.robot.model
+    data = model.createData()
+    lowest = 0.0
+    for q in arrays["q"][:: max(1, len(arrays["q"]) // 200)]:
+        pin.forwardKinematics(model, data, q)
+        lowest = min(lowest, min(float(m.translation[2]) for m in data.oMi[1:]))
+    page = open_page(write_replay([runs["ur5"]], tmp_path / "ur5.html"))
+    floor = page("tdetsmInfo()")["floor"]
+    assert lowest < 0.0, lowest  # the run does go below its base: the case in hand
+    # the grid under every joint (the page samples the links every 50th of the frames, the
+    # tool's desired path at every frame)
+    assert floor <= lowest + 0.005, (floor, lowest)
+    puma = open_page(write_replay([runs["tsm"]], tmp_path / "puma.html"))
+    assert puma("tdetsmInfo()")["floor"] == 0.0  # an arm that stays above its base plane
+    page.clean()
+    puma.clean()

@@ -388,11 +388,16 @@
       for (const node of run.links) add([node.world[12], node.world[13], node.world[14]]);
       for (const c of run.robot.R.capsules) add(apply(run.links[c[0]].world, c.slice(4, 7)));
     }
+    const low = lo[2]; // the lowest point the run reaches, before the base is added
     add([0, 0, 0]);
     const m = 4 * run.robot.R.radius * (run.robot.R.source === "meshes" ? 2 : 1);
-    return {lo: lo.map((x) => x - m), hi: hi.map((x) => x + m)};
+    return {lo: lo.map((x) => x - m), hi: hi.map((x) => x + m), low: low};
   }
   const boxes = runs.map(contentBox);
+  // the floor grid: the base plane z = 0, or where a run reaches below it (an arm reaching
+  // under its base: the UR5 on `track`), the lowest point any run reaches, so that no link is
+  // drawn through the floor
+  const floorZ = Math.min(0, ...runs.map((run, i) => apply(run.node.local, [0, 0, boxes[i].low])[2]));
   const oneRobot = runs.every((u) => u.U.robot === runs[0].U.robot);
   function setLayout(mode) {
     layout = mode === "ghost" && oneRobot ? "ghost" : "side";
@@ -456,8 +461,8 @@
     const step = Math.pow(10, Math.floor(Math.log10(span / 4))), pts = [];
     const x0 = Math.floor(lo[0] / step) * step, x1 = Math.ceil(hi[0] / step) * step;
     const y0 = Math.floor(lo[1] / step) * step, y1 = Math.ceil(hi[1] / step) * step;
-    for (let x = x0; x <= x1 + step / 2; x += step) pts.push(x, y0, 0, x, y1, 0);
-    for (let y = y0; y <= y1 + step / 2; y += step) pts.push(x0, y, 0, x1, y, 0);
+    for (let x = x0; x <= x1 + step / 2; x += step) pts.push(x, y0, floorZ, x, y1, floorZ);
+    for (let y = y0; y <= y1 + step / 2; y += step) pts.push(x0, y, floorZ, x1, y, floorZ);
     return {line: lineBuffers(new Float32Array(pts), pts.length / 3), count: pts.length / 3};
   }
   function resize() {
@@ -672,7 +677,7 @@
   window.tdetsmInfo = function () {
     return {
       tdetsm: D.tdetsm, fps: D.fps, layout: layout, magnify: K, webgl: !!gl, littleEndian: littleEndian,
-      time: clock, start: tMin, end: tMax,
+      time: clock, start: tMin, end: tMax, floor: floorZ,
       runs: runs.map(function (run) {
         const k = run.frame, R = run.robot.R;
         return {
