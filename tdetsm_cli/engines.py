@@ -11,9 +11,11 @@ Engines (``result.engine``):
   joint type or joint count the core does not take) or when asked for.
 
 Workers (``result.workers``): ``main`` (this thread), ``threads`` (compiled runs, the GIL
-released, each thread taking the next run), ``processes`` (runs that hold the GIL: the Python
-driver or engine; spawned worker processes, which receive the validated scenarios).  A run's
-numbers never depend on the workers: each run's arithmetic is its own.
+released, each thread taking the next run), ``processes`` (the worker processes of
+sandbox.py, which receive the validated scenarios: every plug-in's run, whatever the worker
+count, and the other runs that hold the GIL, the Python driver or engine, when there are
+several and more than one worker).  A run's numbers never depend on the workers: each run's
+arithmetic is its own.
 """
 
 from __future__ import annotations
