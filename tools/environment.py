@@ -16,7 +16,7 @@ import platform
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = ("tdetsm", "numpy", "scipy", "pin", "example-robot-data", "cmeel-eigen")
+PACKAGES = ("tdetsm", "numpy", "scipy", "pin", "example-robot-data")  # the run-time ones
 FEATURES = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512dq", "avx512vl")
 
 
