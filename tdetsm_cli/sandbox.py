@@ -174,8 +174,8 @@ def _spawn() -> Worker:
 
 
 class Pool:
-    """Worker processes kept for the command's life: up to ``size`` run at once; one that
-    dies is replaced at the next request."""
+    """Worker processes kept for the command's (or the script's) life, taken one per request
+    and given back after it; one that died is dropped, and a new one started instead."""
 
     def __init__(self):
         self.idle: list[Worker] = []
@@ -222,6 +222,11 @@ def call(request, timeout: float | None = None):
     _busy.add(w)
     try:
         reply = w.ask(request, time_limit() if timeout is None else timeout)
+    except WorkerDied:
+        raise
+    except BaseException:  # Ctrl-C or SIGTERM while it ran: it is not given back half-way
+        w.kill()
+        raise
     finally:
         _busy.discard(w)
     _POOL.give_back(w)
