@@ -56,16 +56,18 @@ STATUSES = ("finished", "failed")
 _METRIC = re.compile(r"(rms|max)_(.+)_(rad|m)|tau_rms_(.+)_Nm|saturated_(.+)")
 
 
-def _unit(space: str) -> str:
-    return "m" if space == "cartesian" else "rad"
+def _suffix(kind: str) -> str:
+    """The SI unit a metric column's name ends in: m for a length (a frame's axis, a
+    prismatic joint), rad for an angle (a revolute joint)."""
+    return "m" if kind == "length" else "rad"
 
 
 def _metric_columns(batch: Batch) -> list[str]:
     cols: dict[str, None] = {}
     joints: dict[str, None] = {}
-    for space, columns, joint_names in batch.outputs:
-        for c in columns:
-            cols.update({f"{kind}_{c}_{_unit(space)}": None for kind in ("rms", "max")})
+    for _space, columns, joint_names, kinds in batch.outputs:
+        for c, k in zip(columns, kinds, strict=True):
+            cols.update({f"{metric}_{c}_{_suffix(k)}": None for metric in ("rms", "max")})
         joints.update(dict.fromkeys(joint_names))
     return list(cols) + [f"tau_rms_{j}_Nm" for j in joints] + [f"saturated_{j}" for j in joints]
 
@@ -99,12 +101,11 @@ def row(run: Run, sc, outcome, wall: float) -> dict:
     if isinstance(outcome, Exception):
         out.update(status="failed", reason=f"{type(outcome).__name__}: {outcome}")
         return out
-    sc_unit = _unit(sc.output.space)
     out.update(status="finished", reason="", report_unit=sc.unit)
     rms, mx = outcome.rms(), outcome.max_error()
-    for i, c in enumerate(outcome.columns):
-        out[f"rms_{c}_{sc_unit}"] = repr(float(rms[i]))
-        out[f"max_{c}_{sc_unit}"] = repr(float(mx[i]))
+    for i, (c, k) in enumerate(zip(outcome.columns, sc.column_kinds, strict=True)):
+        out[f"rms_{c}_{_suffix(k)}"] = repr(float(rms[i]))
+        out[f"max_{c}_{_suffix(k)}"] = repr(float(mx[i]))
     tau, sat = outcome.tau_rms(), outcome.saturation_count()
     for i, j in enumerate(outcome.joint_names):
         out[f"tau_rms_{j}_Nm"] = repr(float(tau[i]))
@@ -238,7 +239,9 @@ def check_row(head: list[str], values: list[str]) -> str | None:
             return f"{c} {v!r} is not {'a whole number' if whole else 'a number'} >= 0"
         m = _METRIC.fullmatch(c)
         if m and m.group(1):
-            if unit and m.group(3) != si:
+            # a cartesian row (a length unit) holds lengths only; a joint-space row (an angle
+            # unit) angles, and lengths for its prismatic joints
+            if unit and si == "m" and m.group(3) != si:
                 return f"{c} holds a value, but the row's unit {unit} is not one in {m.group(3)}"
             errors += m.group(1) == "rms"
     if status == "finished" and not errors:

@@ -16,7 +16,7 @@ import json
 import statistics
 
 from .errors import UserInputError
-from .scenarios import UNIT_LABELS, UNITS
+from .scenarios import LENGTH_UNITS, UNIT_LABELS, UNITS
 from .store import read_results
 
 
@@ -53,17 +53,22 @@ def summarize(folder, by: list[str] | None = None) -> dict:
         rec["failed"] = g["failed"]
         units = {r["report_unit"] for r in g["rows"]}
         unit = units.pop() if len(units) == 1 else None
-        rec["unit"] = UNIT_LABELS[unit] if unit else None
-        scale = UNITS[unit] if unit else 1.0
         stats = {}
+        lengths = []  # a joint-space group's prismatic columns: lengths, in JOINT_LENGTH_UNIT
         for m in metrics:
+            scale = _scale(m, unit)
             vals = [float(r[m]) * scale for r in g["rows"] if r.get(m, "") != ""]
             if not vals:
                 continue
+            if unit is not None and unit not in LENGTH_UNITS and m.endswith("_m"):
+                lengths.append(_column(m))
             # exact for equal values (statistics works in fractions): no 1e-16 spreads
             sd = statistics.stdev(vals) if len(vals) > 1 else 0.0
             stats[_column(m)] = {"mean": statistics.fmean(vals), "std": sd}
         rec["rms"] = stats
+        rec["unit"] = UNIT_LABELS[unit] if unit else None
+        if lengths and rec["unit"]:
+            rec["unit"] += f"; {UNIT_LABELS[JOINT_LENGTH_UNIT]} for {', '.join(lengths)}"
         out.append(rec)
     return {
         "folder": str(folder),
@@ -80,6 +85,21 @@ def columns_and_unit(rep: dict) -> tuple[list[str], str | None]:
     cols = list(dict.fromkeys(c for g in rep["groups"] for c in g["rms"]))
     units = {g["unit"] for g in rep["groups"] if g["unit"]}
     return cols, units.pop() if len(units) == 1 else None
+
+
+# a prismatic joint's column in a joint-space batch (its rows hold the angle unit only): the
+# default of report.length_unit
+JOINT_LENGTH_UNIT = "mm"
+
+
+def _scale(metric: str, unit: str | None) -> float:
+    """From a results column's SI value (its name ends in _rad or _m) to the row's unit: a
+    length in a joint-space row (a prismatic joint) in JOINT_LENGTH_UNIT."""
+    if unit is None:
+        return 1.0
+    if metric.endswith("_m") and unit not in LENGTH_UNITS:
+        return UNITS[JOINT_LENGTH_UNIT]
+    return UNITS[unit]
 
 
 def _column(metric: str) -> str:

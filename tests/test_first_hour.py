@@ -141,3 +141,24 @@ def test_units_follow_each_joints_type(tmp_path):
     assert out.returncode == 2 and "report.length_unit" in out.stderr
     revolute = load_scenario("puma")
     assert revolute.unit_label == "1e-3 deg" and revolute.effort_units == ["N m"] * 3
+
+
+def test_a_batch_and_its_summary_give_a_prismatic_joints_error_as_a_length(tmp_path):
+    """results.csv names a prismatic joint's columns _m (SI metres), and summarize gives them
+    in mm beside the angles of the revolute joints, saying so in the group's unit."""
+    import csv
+
+    (tmp_path / "p.toml").write_text(
+        '[batch]\nscenarios = ["track"]\ncontrollers = ["tsm"]\nseeds = 1\n[batch.set]\n'
+        '"run.duration" = 0.3\n"robot.urdf" = "panda"\n'
+    )
+    assert tdetsm("batch", "p.toml", "--out", "r", cwd=tmp_path).returncode == 0
+    (row,) = list(csv.DictReader((tmp_path / "r" / "results.csv").open()))
+    assert "rms_panda_finger_joint1_m" in row and "rms_panda_joint1_rad" in row
+    out = tdetsm("summarize", "r", "--json", cwd=tmp_path)
+    group = json.loads(out.stdout)["groups"][0]
+    assert group["unit"] == "1e-3 deg; 1e-3 m for panda_finger_joint1, panda_finger_joint2"
+    finger = group["rms"]["panda_finger_joint1"]["mean"]
+    assert finger == float(row["rms_panda_finger_joint1_m"]) * 1e3
+    arm = group["rms"]["panda_joint2"]["mean"]
+    assert arm == pytest.approx(float(row["rms_panda_joint2_rad"]) * 180e3 / 3.141592653589793)
