@@ -3,7 +3,6 @@ short repr, units and a dict form."""
 
 from __future__ import annotations
 
-import importlib.util
 import inspect
 import json
 import sys
@@ -11,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_docs import tool
 
 import tdetsm_cli
 from tdetsm_cli import load_scenario, simulate
@@ -19,12 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _gen():
-    spec = importlib.util.spec_from_file_location(
-        "gen_api_docs", ROOT / "tools" / "gen_api_docs.py"
-    )
-    gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen)
-    return gen
+    return tool("gen_api_docs")
 
 
 def _typed(fn) -> list[str]:

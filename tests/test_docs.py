@@ -18,13 +18,16 @@ SHELL_FENCES = {"sh", "bash", "shell", "console", "zsh"}
 FENCE = re.compile(r"^```([\w-]*)\s*$")
 
 
-def _generator():
-    spec = importlib.util.spec_from_file_location(
-        "gen_cli_docs", ROOT / "tools" / "gen_cli_docs.py"
-    )
+def tool(name: str):
+    """The module of tools/NAME.py (the tools are scripts, not a package)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def _generator():
+    return tool("gen_cli_docs")
 
 
 def test_cli_md_is_the_generated_help():
@@ -38,10 +41,7 @@ def test_cli_md_is_the_generated_help():
 def test_workbench_md_holds_the_generated_boxes_and_league_tables():
     """docs/workbench.md's search boxes are the code's, its league tables the shipped league
     output's (docs/league/SUITE.json; tests/test_workbench.py holds that to the league)."""
-    path = ROOT / "tools" / "gen_league_docs.py"
-    spec = importlib.util.spec_from_file_location("gen_league_docs", path)
-    gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen)
+    gen = tool("gen_league_docs")
     current = (ROOT / "docs" / "workbench.md").read_text(encoding="utf-8")
     assert current == gen.generate(current), "run python tools/gen_league_docs.py"
     assert "<!-- BEGIN league-paper -->" in current and "<!-- BEGIN boxes -->" in current
@@ -50,10 +50,7 @@ def test_workbench_md_holds_the_generated_boxes_and_league_tables():
 def test_readme_holds_the_generated_results():
     """README.md's results table and the figures its bullets quote come from the shipped
     reproduction (docs/reproduce.json; tests/test_experiments.py holds that to the runs)."""
-    path = ROOT / "tools" / "gen_readme_results.py"
-    spec = importlib.util.spec_from_file_location("gen_readme_results", path)
-    gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen)
+    gen = tool("gen_readme_results")
     current = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "<!-- BEGIN results -->" in current
     assert current == gen.generate(current), "run python tools/gen_readme_results.py"

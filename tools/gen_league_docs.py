@@ -11,10 +11,12 @@ the shipped JSON to what the league computes.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the tools beside it
+import docblocks
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET = ROOT / "docs" / "workbench.md"
@@ -160,27 +162,8 @@ def blocks() -> dict[str, str]:
 def generate(text: str | None = None) -> str:
     """docs/workbench.md with every block rewritten."""
     text = TARGET.read_text(encoding="utf-8") if text is None else text
-    for name, body in blocks().items():
-        begin, end = f"<!-- BEGIN {name} -->\n", f"<!-- END {name} -->"
-        if begin not in text:
-            continue
-        head, _, rest = text.partition(begin)
-        _, _, tail = rest.partition(end)
-        text = head + begin + body + end + tail
-    return text
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true")
-    args = ap.parse_args(argv)
-    current = TARGET.read_text(encoding="utf-8")
-    wanted = generate(current)
-    if args.check:
-        return 0 if wanted == current else 1
-    TARGET.write_text(wanted, encoding="utf-8")
-    return 0
+    return docblocks.fill(text, blocks())
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(docblocks.main(TARGET, generate, __doc__.splitlines()[0]))

@@ -12,10 +12,12 @@ shipped JSON to a fresh reproduction (issue 23: the README's numbers had drifted
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the tools beside it
+import docblocks
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET = ROOT / "README.md"
@@ -76,25 +78,11 @@ def bullets(rep: dict) -> str:
 
 
 def generate(text: str | None = None) -> str:
+    """README.md with its results block rewritten."""
     text = TARGET.read_text(encoding="utf-8") if text is None else text
     rep = json.loads(SHIPPED.read_text(encoding="utf-8"))
-    begin, end = "<!-- BEGIN results -->\n", "<!-- END results -->"
-    head, _, rest = text.partition(begin)
-    _, _, tail = rest.partition(end)
-    return head + begin + table(rep) + "\n" + bullets(rep) + end + tail
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true")
-    args = ap.parse_args(argv)
-    current = TARGET.read_text(encoding="utf-8")
-    wanted = generate(current)
-    if args.check:
-        return 0 if wanted == current else 1
-    TARGET.write_text(wanted, encoding="utf-8")
-    return 0
+    return docblocks.fill(text, {"results": table(rep) + "\n" + bullets(rep)})
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(docblocks.main(TARGET, generate, __doc__.splitlines()[0]))
