@@ -204,6 +204,14 @@ def _overrides(**options) -> tuple[dict, dict]:
 SET_KEY = r"[A-Za-z_][A-Za-z0-9_-]*(\.[A-Za-z_][A-Za-z0-9_-]*)+"  # a dotted scenario key
 
 
+def _key_and_value(text: str) -> tuple[str, str] | None:
+    """``KEY=VALUE`` split at its first "=", the key a dotted scenario key (--set, --param);
+    None where it is not that."""
+    key, eq, value = text.partition("=")
+    key = key.strip()
+    return (key, value) if eq and re.fullmatch(SET_KEY, key) else None
+
+
 class Setting(click.ParamType):
     """--set KEY=VALUE: a dotted scenario key and a TOML value (a number, a list [1, 2], true,
     a quoted string; a bare word is a string), checked by the scenario's reader as if the file
@@ -214,15 +222,15 @@ class Setting(click.ParamType):
     def convert(self, value, param, ctx):
         import tomllib
 
-        key, eq, text = value.partition("=")
-        key = key.strip()
-        if not eq or not re.fullmatch(SET_KEY, key):
+        split = _key_and_value(value)
+        if split is None:
             self.fail(
                 f"{value!r}: expected KEY=VALUE with a dotted scenario key (control.k_p=2000, "
                 "control.options.phi=0.01, friction.coulomb=[5, 3])",
                 param,
                 ctx,
             )
+        key, text = split
         try:
             parsed = tomllib.loads(f"v = {text.strip()}")["v"]
         except tomllib.TOMLDecodeError:
@@ -1176,13 +1184,13 @@ def sweep(scenario, controller, workers, as_json, **opts):
         (p.sweep_name, text) for p in params.SWEEPABLE if (text := opts.pop(f"{p.name}_values"))
     ]
     if (text := opts.pop("param_values")) is not None:
-        key, eq, text = text.partition("=")
-        if not eq or not re.fullmatch(SET_KEY, key.strip()):
+        split = _key_and_value(text)
+        if split is None:
             raise click.UsageError(
-                f"--param {key}{eq}{text}: expected KEY=VALUES with a dotted scenario key "
+                f"--param {text}: expected KEY=VALUES with a dotted scenario key "
                 "(control.k_p=400:2500:300)"
             )
-        given.append((key.strip(), text))
+        given.append(split)
     if len(given) != 1:
         flags = ", ".join(p.flag for p in params.SWEEPABLE)
         raise click.UsageError(f"give exactly one of {flags}, --param KEY=VALUES")

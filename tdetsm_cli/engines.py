@@ -100,7 +100,7 @@ def simulate_batch(
             plugins.arguments(spec, plugins.info(spec), sc)
         except PluginError as exc:
             out[i] = exc
-    own = [i for i in range(len(cases)) if i not in set(guest)]
+    own = sorted(set(range(len(cases))) - set(guest))
     prepared = {}
     for i in own:
         sc, controller, seed = cases[i]
@@ -138,10 +138,7 @@ def _received(spec: str, reply):
     from . import sandbox
 
     if isinstance(reply, sandbox.WorkerDied):
-        what = str(reply)
-        if "time limit" in what:
-            what += f" ({sandbox.TIME_LIMIT_ENV})"
-        return PluginError(f"controller {spec!r}: {what}")
+        return PluginError(f"controller {spec!r}: {reply}")
     status, value = reply
     if status == "ok":
         return value

@@ -140,7 +140,9 @@ class Worker:
             sel.register(self.fd, selectors.EVENT_READ)
             if not sel.select(timeout):
                 self.kill()
-                raise WorkerDied(f"it ran longer than the time limit of {timeout:g} s")
+                raise WorkerDied(
+                    f"it ran longer than the time limit of {timeout:g} s ({TIME_LIMIT_ENV})"
+                )
         try:
             return _receive(self.fd)
         except (EOFError, OSError, pickle.UnpicklingError):

@@ -156,18 +156,21 @@ class Scenario:
         return tuple("length" if p else "angle" for p in self.robot.prismatic)
 
     @property
-    def column_scales(self) -> np.ndarray:
-        """Per output column, the factor from SI (rad, m) to the report's unit: report.unit
-        for an angle (or any column of a cartesian report), report.length_unit for a
-        prismatic joint's length."""
+    def column_unit_keys(self) -> list[str]:
+        """Per output column, its report unit (a key of UNITS): report.unit for an angle (or
+        any column of a cartesian report), report.length_unit for a prismatic joint's length."""
         lengths = self.unit if self.output.space == "cartesian" else self.length_unit
-        return np.array([UNITS[lengths if k == "length" else self.unit] for k in self.column_kinds])
+        return [lengths if k == "length" else self.unit for k in self.column_kinds]
+
+    @property
+    def column_scales(self) -> np.ndarray:
+        """Per output column, the factor from SI (rad, m) to its report unit."""
+        return np.array([UNITS[u] for u in self.column_unit_keys])
 
     @property
     def column_units(self) -> list[str]:
         """Per output column, the label of its unit ("1e-3 deg", "1e-3 m")."""
-        lengths = self.unit if self.output.space == "cartesian" else self.length_unit
-        return [UNIT_LABELS[lengths if k == "length" else self.unit] for k in self.column_kinds]
+        return [UNIT_LABELS[u] for u in self.column_unit_keys]
 
     @property
     def unit_label(self) -> str:
@@ -185,14 +188,6 @@ class Scenario:
     def effort_units(self) -> list[str]:
         """Per joint, the unit of its torque: N m (revolute) or N (prismatic: a force)."""
         return ["N" if p else "N m" for p in self.robot.prismatic]
-
-    @property
-    def effort_label(self) -> str:
-        """The torques' unit as captions say it: N m, or which joints' efforts are in N."""
-        if not any(self.robot.prismatic):
-            return "N m"
-        slides = [j for j, p in zip(self.robot.joint_names, self.robot.prismatic, strict=True) if p]
-        return f"N m (N for {', '.join(slides)}: prismatic)"
 
     @property
     def n(self) -> int:
