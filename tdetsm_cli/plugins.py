@@ -61,6 +61,7 @@ from typing import Any
 import numpy as np
 
 from .errors import PluginError, PluginSpecError, ScenarioError
+from .sandbox import describe
 
 ENTRY_POINT_GROUP = "tdetsm.controllers"
 # logged where a controller has them (the C++ driver, Loop.drive, reads this tuple): the TDE
@@ -156,8 +157,7 @@ def check_spec(spec: str) -> str:
         tree = ast.parse(path.read_bytes(), filename=str(path))
     except (SyntaxError, ValueError, OSError) as exc:
         raise PluginSpecError(
-            f"controller {spec!r}: {where} is not Python that parses: "
-            f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}"
+            f"controller {spec!r}: {where} is not Python that parses: {describe(exc)}"
         ) from None
     classes, functions, other = set(), set(), set()
     for node in tree.body:
@@ -233,12 +233,6 @@ def _resolve(spec: str, folder: str) -> Plugin:
     return Plugin(spec, factory)
 
 
-def _describe(exc: BaseException) -> str:
-    from .sandbox import describe
-
-    return describe(exc)
-
-
 def check_protocol(obj, spec: str, what: str):
     """``obj`` if it (a controller or its class) has callable ``reset`` and ``step``, else a
     PluginError naming ``spec`` and ``what`` does not meet the protocol."""
@@ -246,7 +240,7 @@ def check_protocol(obj, spec: str, what: str):
         missing = [m for m in ("reset", "step") if not callable(getattr(obj, m, None))]
     except Exception as exc:
         raise PluginSpecError(
-            f"controller {spec}: {what} cannot be inspected: {_describe(exc)}"
+            f"controller {spec}: {what} cannot be inspected: {describe(exc)}"
         ) from None
     if missing:
         raise PluginSpecError(
@@ -276,9 +270,7 @@ def _load_file(spec: str, where: str):
         found.loader.exec_module(module)
     except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure too
         del sys.modules[name]
-        raise PluginError(
-            f"controller {spec!r}: {where} failed to load: {_describe(exc)}"
-        ) from None
+        raise PluginError(f"controller {spec!r}: {where} failed to load: {describe(exc)}") from None
     return module
 
 
@@ -286,7 +278,7 @@ def _import(spec: str, where: str):
     try:
         return importlib.import_module(where)
     except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure too
-        raise PluginError(f"controller {spec!r}: cannot import {where}: {_describe(exc)}") from None
+        raise PluginError(f"controller {spec!r}: cannot import {where}: {describe(exc)}") from None
 
 
 def signature(factory) -> dict:
@@ -372,7 +364,7 @@ def build(plugin: Plugin, sc) -> Any:
         ctrl = plugin.factory(**kwargs)
     except (Exception, SystemExit) as exc:  # a plug-in's sys.exit is its failure too
         raise PluginError(
-            f"controller {plugin.spec!r}: building it failed: {_describe(exc)}"
+            f"controller {plugin.spec!r}: building it failed: {describe(exc)}"
         ) from None
     return check_protocol(ctrl, repr(plugin.spec), "the object it builds")
 
