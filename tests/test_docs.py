@@ -50,10 +50,20 @@ def test_workbench_md_holds_the_generated_boxes_and_league_tables():
 def test_readme_holds_the_generated_results():
     """README.md's results table and the figures its bullets quote come from the shipped
     reproduction (docs/reproduce.json; tests/test_experiments.py holds that to the runs)."""
-    gen = tool("gen_readme_results")
+    gen = tool("gen_results_docs")
     current = (ROOT / "README.md").read_text(encoding="utf-8")
     assert "<!-- BEGIN results -->" in current
-    assert current == gen.generate(current), "run python tools/gen_readme_results.py"
+    assert current == gen.generate(current), "run python tools/gen_results_docs.py"
+
+
+def test_experiments_md_holds_the_generated_tables():
+    """docs/experiments.md's tables of the paper's experiments and the findings under them
+    come from the same shipped reproduction, one block per scenario it holds."""
+    gen = tool("gen_results_docs")
+    current = (ROOT / "docs" / "experiments.md").read_text(encoding="utf-8")
+    for t in gen._reproduction()["tables"]:
+        assert f"<!-- BEGIN table-{t['scenario']} -->" in current
+    assert current == gen.generate_experiments(current), "run python tools/gen_results_docs.py"
 
 
 def test_generator_check_mode(tmp_path, monkeypatch):

@@ -170,7 +170,7 @@ def test_table_5_payload_barely_changes_the_proposed_control(tables):
     assert pay["paper_rms"] == [1.1, 1.2, 1.5]
 
 
-# README.md's results are generated from docs/reproduce.json (tools/gen_readme_results.py;
+# README.md's results are generated from docs/reproduce.json (tools/gen_results_docs.py;
 # tests/test_docs.py holds the README to it).  Another machine computes the same runs with
 # other round-off (glibc's FMA or plain exp), which stick-slip amplifies: measured between two
 # machines, 3e-3 relative on puma's proposed row, 1e-2 on the SCARA's proposed columns.

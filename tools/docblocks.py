@@ -1,6 +1,6 @@
 """Generated blocks in a Markdown file: the text between ``<!-- BEGIN NAME -->`` and
 ``<!-- END NAME -->`` lines, rewritten from the code or shipped output, and the ``--check``
-command line the generators share (gen_league_docs.py, gen_readme_results.py)."""
+command line the generators share (gen_league_docs.py, gen_results_docs.py)."""
 
 from __future__ import annotations
 
@@ -21,15 +21,22 @@ def fill(text: str, bodies: dict[str, str]) -> str:
     return text
 
 
-def main(target: Path, generate: Callable[[str], str], description: str, argv=None) -> int:
-    """Rewrite ``target``'s blocks, or with --check exit 1 where they are not what
-    ``generate`` would write."""
+Generator = Callable[[str], str]
+
+
+def main(targets: list[tuple[Path, Generator]], description: str, argv=None) -> int:
+    """Rewrite each target's blocks with its generator, or with --check exit 1 where one is
+    not what its generator would write."""
     ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--check", action="store_true")
     args = ap.parse_args(argv)
-    current = target.read_text(encoding="utf-8")
-    wanted = generate(current)
-    if args.check:
-        return 0 if wanted == current else 1
-    target.write_text(wanted, encoding="utf-8")
-    return 0
+    stale = []
+    for target, generate in targets:
+        current = target.read_text(encoding="utf-8")
+        wanted = generate(current)
+        if wanted == current:
+            continue
+        stale.append(target)
+        if not args.check:
+            target.write_text(wanted, encoding="utf-8")
+    return 1 if args.check and stale else 0

@@ -166,4 +166,4 @@ def generate(text: str | None = None) -> str:
 
 
 if __name__ == "__main__":
-    sys.exit(docblocks.main(TARGET, generate, __doc__.splitlines()[0]))
+    sys.exit(docblocks.main([(TARGET, generate)], __doc__.splitlines()[0]))
