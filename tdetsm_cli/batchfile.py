@@ -398,7 +398,16 @@ def expand_batch(file: str | Path, doc: dict) -> Batch:
         if sc.seed != r.seed:
             sc = dataclasses.replace(sc, seed=r.seed, raw=_with_seed(sc.raw, r.seed))
         scenarios[r.run_id] = sc
-        outputs[(sc.output.space, sc.output.columns, sc.robot.joint_names, sc.column_kinds)] = None
+        robot = sc.robot
+        outputs[
+            (
+                sc.output.space,
+                sc.output.columns,
+                robot.joint_names,
+                sc.column_kinds,
+                robot.prismatic,
+            )
+        ] = None
         if r.controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
             raise _fail(
                 file, "batch.controllers", f"tsm-lpf needs control.lpf_cutoff in {r.scenario}"

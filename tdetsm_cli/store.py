@@ -20,8 +20,9 @@ the column.  Nothing is read into a folder that does not pass.
 Columns: run_id, scenario, controller, seed, the batch's parameters (lists as JSON), status
 (``finished`` or ``failed``), reason (why a run failed), report_unit (the scenario's unit,
 which ``summarize`` prints in), then per error column ``rms_C_U`` and ``max_C_U`` (SI: U is
-rad for joint errors, m for end-effector errors), per joint ``tau_rms_J_Nm`` and
-``saturated_J`` (control periods saturated), and ``wall_s``.
+rad for a revolute joint's error, m for a prismatic joint's or an end-effector's), per
+joint ``tau_rms_J_Nm`` (``tau_rms_J_N`` for a prismatic joint's force) and ``saturated_J``
+(control periods saturated), and ``wall_s``.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ FIRST = ("run_id", "scenario", "controller", "seed")
 MIDDLE = ("status", "reason", "report_unit")
 LAST = "wall_s"
 STATUSES = ("finished", "failed")
-_METRIC = re.compile(r"(rms|max)_(.+)_(rad|m)|tau_rms_(.+)_Nm|saturated_(.+)")
+_METRIC = re.compile(r"(rms|max)_(.+)_(rad|m)|tau_rms_(.+)_(?:Nm|N)|saturated_(.+)")
 
 
 def _suffix(kind: str) -> str:
@@ -62,14 +63,22 @@ def _suffix(kind: str) -> str:
     return "m" if kind == "length" else "rad"
 
 
+def _effort(prismatic: bool) -> str:
+    """The SI unit a joint's torque column ends in: N for a prismatic joint's force, Nm."""
+    return "N" if prismatic else "Nm"
+
+
 def _metric_columns(batch: Batch) -> list[str]:
     cols: dict[str, None] = {}
     joints: dict[str, None] = {}
-    for _space, columns, joint_names, kinds in batch.outputs:
+    for _space, columns, joint_names, kinds, prismatic in batch.outputs:
         for c, k in zip(columns, kinds, strict=True):
             cols.update({f"{metric}_{c}_{_suffix(k)}": None for metric in ("rms", "max")})
-        joints.update(dict.fromkeys(joint_names))
-    return list(cols) + [f"tau_rms_{j}_Nm" for j in joints] + [f"saturated_{j}" for j in joints]
+        joints.update(
+            {f"{j}_{_effort(p)}": None for j, p in zip(joint_names, prismatic, strict=True)}
+        )
+    names = [j.rsplit("_", 1)[0] for j in joints]
+    return list(cols) + [f"tau_rms_{j}" for j in joints] + [f"saturated_{j}" for j in names]
 
 
 def header(batch: Batch) -> list[str]:
@@ -107,8 +116,8 @@ def row(run: Run, sc, outcome, wall: float) -> dict:
         out[f"rms_{c}_{_suffix(k)}"] = repr(float(rms[i]))
         out[f"max_{c}_{_suffix(k)}"] = repr(float(mx[i]))
     tau, sat = outcome.tau_rms(), outcome.saturation_count()
-    for i, j in enumerate(outcome.joint_names):
-        out[f"tau_rms_{j}_Nm"] = repr(float(tau[i]))
+    for i, (j, p) in enumerate(zip(outcome.joint_names, sc.robot.prismatic, strict=True)):
+        out[f"tau_rms_{j}_{_effort(p)}"] = repr(float(tau[i]))
         out[f"saturated_{j}"] = str(int(sat[i]))
     return out
 
@@ -183,22 +192,24 @@ def check_header(path: Path, head: list[str] | None) -> list[str]:
         if not _METRIC.fullmatch(c):
             raise UserInputError(
                 f"{path}: column {c!r} is not a results column (rms_C_U, max_C_U, "
-                "tau_rms_J_Nm, saturated_J)"
+                "tau_rms_J_Nm or tau_rms_J_N, saturated_J)"
             )
-        partner = _partner(c)
-        if partner not in seen:
-            raise UserInputError(f"{path}: column {c!r} without its partner {partner!r}")
+        partners = _partners(c)
+        if not seen.intersection(partners):
+            raise UserInputError(f"{path}: column {c!r} without its partner {partners[0]!r}")
     return head[len(FIRST) : start]
 
 
-def _partner(column: str) -> str:
-    """rms_C_U and max_C_U go together, as do tau_rms_J_Nm and saturated_J."""
+def _partners(column: str) -> tuple[str, ...]:
+    """The columns one of which goes with ``column``: rms_C_U with max_C_U, tau_rms_J_Nm (or
+    _N) with saturated_J."""
     if column.startswith("tau_rms_"):
-        return "saturated_" + column[len("tau_rms_") : -len("_Nm")]
+        return ("saturated_" + column[len("tau_rms_") :].rsplit("_", 1)[0],)
     if column.startswith("saturated_"):
-        return "tau_rms_" + column[len("saturated_") :] + "_Nm"
+        joint = column[len("saturated_") :]
+        return (f"tau_rms_{joint}_Nm", f"tau_rms_{joint}_N")
     kind, rest = column.split("_", 1)
-    return ("max_" if kind == "rms" else "rms_") + rest
+    return (("max_" if kind == "rms" else "rms_") + rest,)
 
 
 def _number(text: str, whole: bool = False) -> bool:
@@ -232,8 +243,9 @@ def check_row(head: list[str], values: list[str]) -> str | None:
         v = rec[c]
         if v == "":
             continue
-        if rec[_partner(c)] == "":  # a run fills both or neither
-            return f"{_partner(c)} is empty where {c} holds {v!r}"
+        partner = next(p for p in _partners(c) if p in rec)  # check_header: there is one
+        if rec[partner] == "":  # a run fills both or neither
+            return f"{partner} is empty where {c} holds {v!r}"
         whole = c.startswith("saturated_")
         if not _number(v, whole=whole):
             return f"{c} {v!r} is not {'a whole number' if whole else 'a number'} >= 0"

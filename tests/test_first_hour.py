@@ -144,8 +144,9 @@ def test_units_follow_each_joints_type(tmp_path):
 
 
 def test_a_batch_and_its_summary_give_a_prismatic_joints_error_as_a_length(tmp_path):
-    """results.csv names a prismatic joint's columns _m (SI metres), and summarize gives them
-    in mm beside the angles of the revolute joints, saying so in the group's unit."""
+    """results.csv names a prismatic joint's error columns _m (SI metres) and its force's _N,
+    and summarize gives the errors in mm beside the angles of the revolute joints, saying so
+    in the group's unit."""
     import csv
 
     (tmp_path / "p.toml").write_text(
@@ -155,6 +156,9 @@ def test_a_batch_and_its_summary_give_a_prismatic_joints_error_as_a_length(tmp_p
     assert tdetsm("batch", "p.toml", "--out", "r", cwd=tmp_path).returncode == 0
     (row,) = list(csv.DictReader((tmp_path / "r" / "results.csv").open()))
     assert "rms_panda_finger_joint1_m" in row and "rms_panda_joint1_rad" in row
+    # a finger's effort is a force: its column in N, the arm's torques in N m
+    assert float(row["tau_rms_panda_finger_joint1_N"]) > 0 and "tau_rms_panda_joint1_Nm" in row
+    assert "tau_rms_panda_finger_joint1_Nm" not in row
     out = tdetsm("summarize", "r", "--json", cwd=tmp_path)
     group = json.loads(out.stdout)["groups"][0]
     assert group["unit"] == "1e-3 deg; 1e-3 m for panda_finger_joint1, panda_finger_joint2"
