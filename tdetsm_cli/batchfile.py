@@ -385,15 +385,21 @@ def expand_batch(file: str | Path, doc: dict) -> Batch:
                     run_id = hashlib.sha1(ident.encode()).hexdigest()[:12]
                     runs.append(Run(run_id, s, paths[s], controller, seed, values, over))
     # every run's scenario must load (a grid value out of range names its run); the seed
-    # (run.seed) changes no other field, so the runs that differ only in it share one load
+    # (run.seed) changes no other field, so the runs that differ only in it share one load;
+    # the others are variants of the first run of their file that sets the same keys (they
+    # set them all again: nothing of that run's values is left over), no file read again
     checked: dict[str, Scenario] = {}
+    first: dict[str, Scenario] = {}
     outputs: dict[tuple, None] = {}
     scenarios: dict[str, Scenario] = {}
     for r in runs:
         rest = sorted((k, v) for k, v in r.overrides.items() if k != "run.seed")
         key = json.dumps([r.path, rest], sort_keys=True)
         if key not in checked:
-            checked[key] = _loaded(file, r.path, r.overrides, f"run {r.run_id} ({describe(r)})")
+            like = json.dumps([r.path, sorted(r.overrides)])
+            where = f"run {r.run_id} ({describe(r)})"
+            checked[key] = _loaded(file, first.get(like) or r.path, r.overrides, where)
+            first.setdefault(like, checked[key])
         sc = checked[key]
         if sc.seed != r.seed:
             sc = dataclasses.replace(sc, seed=r.seed, raw=_with_seed(sc.raw, r.seed))
@@ -502,9 +508,12 @@ def _with_seed(raw: dict, seed: int) -> dict:
     return dict(raw, run=dict(run if isinstance(run, dict) else {}, seed=seed))
 
 
-def _loaded(file, path: str, overrides: dict, where: str):
+def _loaded(file, source: str | Scenario, overrides: dict, where: str) -> Scenario:
+    """A run's scenario: loaded from its file, or a variant of one loaded already."""
     try:
-        return load_scenario(path, overrides)
+        if isinstance(source, Scenario):
+            return source.variant(overrides)
+        return load_scenario(source, overrides)
     except ScenarioError as exc:
         raise _fail(file, where, str(exc)) from None
 

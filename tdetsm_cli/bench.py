@@ -139,12 +139,11 @@ def batch_case(
     """Aggregate simulated seconds per wall second of a ``runs``-run study on ``workers``."""
     values, origin = _values(duration)
     base = load_scenario(name, values, origin)
-    path = str(base.path.resolve())
     finished = 0
     t0 = time.perf_counter()
     for first in range(0, runs, CHUNK):
         cases = [
-            (load_scenario(path, dict(values, **study_overrides(base, i))), controller, None)
+            (base.variant(study_overrides(base, i)), controller, None)
             for i in range(first, min(runs, first + CHUNK))
         ]
         outcomes = simulate_batch(cases, threads=workers)

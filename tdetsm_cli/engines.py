@@ -20,6 +20,7 @@ arithmetic is its own.
 
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import sys
 import time
@@ -108,11 +109,10 @@ def simulate_batch(
     fast = [i for i in own if prepared[i].engine == "compiled"]
     slow = [i for i in own if prepared[i].engine != "compiled"]
     if fast:
-        closed = [prepared[i].closed_loop() for i in fast]
-        compiled._core.run_batch(closed, max(1, threads))
         kind = "threads" if threads > 1 and len(fast) > 1 else "main"
-        for i, c in zip(fast, closed, strict=True):
-            out[i] = _stamp(prepared[i].finish(c), "compiled", kind)
+        results = list(_compiled_runs([prepared[i] for i in fast], threads))
+        for i, result in zip(fast, results, strict=True):
+            out[i] = _stamp(result, "compiled", kind)
     away = [i for i in guest if out[i] is None]
     if threads > 1 and len(slow) > 1 and all(isinstance(cases[i][1], str) for i in slow):
         away, slow = sorted(away + slow), []
@@ -130,6 +130,24 @@ def simulate_batch(
         if hasattr(r, "wall_time") and len(out) > 1:
             r.wall_time = wall
     return out
+
+
+def _compiled_runs(runs: list, threads: int):
+    """The results of prepared all-compiled runs, in order, on ``threads`` threads.  Each
+    thread takes the next run and makes its inputs, runs it in the core with the GIL released
+    and builds its result, so that one run's Python (its reference samples, its result)
+    overlaps another's compiled loop."""
+
+    def one(p):
+        closed = p.closed_loop()
+        compiled._core.run_batch([closed], 1)
+        return p.finish(closed)
+
+    if threads <= 1 or len(runs) <= 1:
+        yield from map(one, runs)
+        return
+    with concurrent.futures.ThreadPoolExecutor(max_workers=threads) as pool:
+        yield from pool.map(one, runs)
 
 
 def _received(spec: str, reply):

@@ -374,8 +374,8 @@ def _sobol(dims: int, count: int) -> np.ndarray:
 class _Runner:
     """Runs the search's points and keeps every trial (the budget is the trials' count)."""
 
-    def __init__(self, scenario, name, base, origin, box, ref, bound, threads):
-        self.scenario, self.name, self.base, self.origin = scenario, name, base, origin
+    def __init__(self, sc, name, origin, box, ref, bound, threads):
+        self.sc, self.name, self.origin = sc, name, origin  # sc: the scenario with its overrides
         self.box, self.ref, self.bound, self.threads = box, ref, bound, threads
         self.trials: list[Trial] = []
         self.units: list[np.ndarray | None] = []
@@ -386,7 +386,7 @@ class _Runner:
         cases, index = [], []
         for over, _ in points:
             try:
-                sc = load_scenario(self.scenario, {**self.base, **over}, self.origin)
+                sc = self.sc.variant(over, self.origin)
                 cases.append((sc, self.name, None))
                 index.append(len(cases) - 1)
             except UserInputError:  # a point the law refuses (ntsm's p/q is kept inside (1, 2))
@@ -482,7 +482,7 @@ def tune_law(
         )
         box = plugin_box(sc, name, declared, where)
     ref, bound = references(sc, threads)
-    runner = _Runner(scenario, name, base, origin, box, ref, bound, threads)
+    runner = _Runner(sc, name, origin, box, ref, bound, threads)
     d = len(box.dims)
     head = budget if method == "sobol" or d == 0 else max(1, budget // 2)
     sobol = _sobol(d, budget)  # one sequence: its first points, then more where NM stops early

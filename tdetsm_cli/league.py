@@ -379,19 +379,17 @@ def league(
         tables_meta.append((entry, base, rows, ks))
         for m, member in enumerate(rows):
             for k in ks:
-                plan.append(
-                    (i, m, k, {**entry.set, **member.overrides, **plant_overrides(entry, base, k)})
-                )
+                plan.append((i, m, k, {**member.overrides, **plant_overrides(entry, base, k)}))
     if len(plan) > MAX_CASES:
         raise UserInputError(f"league: {len(plan):,} runs; at most {MAX_CASES:,} (fewer --plants)")
     # every case loads (a bad [league.NAME] value names the file and key) before any runs
     cases = []
     for i, m, _k, over in plan:
-        entry, _, rows, _ = tables_meta[i]
+        entry, base, rows, _ = tables_meta[i]
         member = rows[m]
         origin = {key: f"{entry.gains}: league.{member.controller}" for key in member.overrides}
         try:
-            sc = load_scenario(entry.scenario, over, origin)
+            sc = base.variant(over, origin)  # entry.set is base's already
         except UserInputError as exc:
             if not member.overrides:
                 raise

@@ -249,7 +249,7 @@ def _check_ranges(scenario: str, box: Box, base: Scenario, fixed: dict) -> None:
                 )
             else:
                 value = bound
-            load_scenario(scenario, dict(fixed, **{key: value}), {key: where})
+            base.variant({key: value}, {key: where})  # base has the fixed keys already
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ trajectory is planned in trajectories.py; this module reads and checks the keys.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from collections.abc import Callable
@@ -146,6 +147,22 @@ class Scenario:
     # league and robustness draw and the baselines do not see)
     friction_table: JointFriction | None = None
     length_unit: str = "mm"  # report.length_unit: a prismatic joint's column, joint space
+    # the parts its costly readers built (the arm, the control, the trajectory and its checks,
+    # the plant step), keyed by the tables they were read from: a variant takes them over
+    parts: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __getstate__(self) -> dict:
+        """Pickled (to a worker process) without its parts: they are this process's."""
+        return dict(self.__dict__, parts={})
+
+    def variant(self, overrides: dict[str, Any], origin: dict[str, str] | None = None) -> Scenario:
+        """This scenario with dotted keys set (``{"control.gamma": 0.4}``), validated as
+        ``load_scenario`` would with those overrides, from its own tables: no scenario file is
+        read, and the parts whose tables the overrides leave alone are taken over, not built
+        again (the same arm, trajectory and plant step objects).  ``origin`` names where each
+        key came from, for the errors."""
+        raw = _apply_overrides(self.raw, overrides)
+        return _built(self.path, raw, dict(origin or {}), self)
 
     @property
     def column_kinds(self) -> tuple[str, ...]:
@@ -217,14 +234,18 @@ def read_toml(path: Path) -> dict:
 
 
 def _apply_overrides(raw: dict, overrides: dict[str, Any]) -> dict:
-    raw = merge(raw, {})
+    """``raw`` with the dotted keys set; the tables along each key's path are copied, so that
+    ``raw`` (a loaded scenario's, which its variants start from) stays as it was."""
+    raw = dict(raw)
     for dotted, value in overrides.items():
         keys = dotted.split(".")
         table = raw
         for k in keys[:-1]:
-            table = table.setdefault(k, {})
-            if not isinstance(table, dict):
+            inner = table.get(k, {})
+            if not isinstance(inner, dict):
                 raise ScenarioError(paths.printable(f"override {dotted}: {k} is not a table"))
+            table[k] = inner = dict(inner)
+            table = inner
         table[keys[-1]] = value
     return raw
 
@@ -379,14 +400,14 @@ def scenario_from_raw(path: str | Path, raw: dict) -> Scenario:
     return _built(Path(path), merge(raw, {}), {})
 
 
-def _built(path: Path, raw: dict, origin: dict) -> Scenario:
+def _built(path: Path, raw: dict, origin: dict, base: Scenario | None = None) -> Scenario:
     """``_build``, with a last defence: values every key's check let through but the physics
     cannot take (an overflow, a trajectory the integrator cannot follow) are one line naming
     the file, not a traceback.  A floating-point overflow, division by zero or invalid
     operation while building raises, rather than warning on stderr and building from inf."""
     try:
         with np.errstate(over="raise", divide="raise", invalid="raise"):  # FloatingPointError
-            return _build(path, raw, origin)
+            return _build(path, raw, origin, base)
     except (ArithmeticError, ValueError, IndexError, np.linalg.LinAlgError) as exc:
         if isinstance(exc, ScenarioError):
             raise
@@ -406,10 +427,30 @@ def _label(path: Path) -> Path:
         return path
 
 
-def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
+def _key(*deps: Any) -> str:
+    """What a part was built from, as text: TOML tables and plain values (an object built
+    earlier by its id, which the scenario's parts keep alive)."""
+
+    def plain(o: Any) -> Any:
+        return o.tolist() if hasattr(o, "tolist") else f"<{type(o).__name__} {id(o)}>"
+
+    return json.dumps(deps, sort_keys=True, default=plain)
+
+
+def _build(path: Path, raw: dict, origin: dict[str, str], base: Scenario | None = None) -> Scenario:
     """The tables read in order, each by its reader (a later table may need an earlier one's
-    values: the control period, the arm, the trajectory's end)."""
+    values: the control period, the arm, the trajectory's end).  The costly parts are taken
+    from ``base`` (a scenario this one is a variant of) where they were built from the same
+    tables and values."""
     file = _label(path)
+    parts: dict[str, Any] = {}
+    before = base.parts if base is not None else {}
+
+    def part(name: str, deps: tuple, build: Callable[[], Any]) -> Any:
+        key = f"{name} {_key(str(path), *deps)}"
+        parts[key] = before[key] if key in before else build()
+        return parts[key]
+
     # the file was checked when read; the overrides and a saved run's tables (JSON, whose
     # integers have no bound) are checked here: depth, and integers within 64 bits
     problem = paths.check_tree(raw, paths.MAX_NESTING)
@@ -422,9 +463,13 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     def table(where: str, n: int = 0, default: Any = _MISSING) -> _Table:
         return _Table(file, where, top.get(where, default), origin, n)
 
-    arm = _read_robot(table("robot"), path)
+    arm = part("robot", (top.get("robot", None),), lambda: _read_robot(table("robot"), path))
     robot, n = arm.robot, arm.robot.n
-    control = _read_control(table("control", n), path, name, arm)
+    control = part(
+        "control",
+        (top.get("control", None), name, arm),
+        lambda: _read_control(table("control", n), path, name, arm),
+    )
     period = control.gains.period
     pt = table("plant", default={})
     integrator, step = _read_plant(pt, period)
@@ -434,19 +479,29 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     disturbance = _read_disturbance(top, n)
     encoder = _read_sensor(table("sensor", n, {}), period)
     actuator = _read_actuator(table("actuator", n, {}), robot, period)
-    reference, traj_end = _read_trajectory(table("trajectory", n), arm, period)
+    tt = top.get("trajectory", None)
+    reference, traj_end = part(
+        "trajectory",
+        (tt, arm, period),
+        lambda: _read_trajectory(table("trajectory", n), arm, period),
+    )
     hold = _read_startup(table("startup", default={}), period, n)
     rt = table("run", default={})
     duration, seed = _read_run(rt, period, traj_end, hold, n)
-    trajectory = reference(duration)  # the samples are counted: now it may be sampled
-    _check_joint_limits(
-        file,
-        robot,
-        trajectory,
-        hold,
-        duration,
-        period,
-        {k: v for k, v in origin.items() if k.startswith(("trajectory.", "run.", "startup."))},
+    # the samples are counted: now it may be sampled, and held to the joint limits
+    trajectory = part("reference", (tt, arm, period, duration), lambda: reference(duration))
+    part(
+        "joint limits",
+        (trajectory, hold, duration, period),
+        lambda: _check_joint_limits(
+            file,
+            robot,
+            trajectory,
+            hold,
+            duration,
+            period,
+            {k: v for k, v in origin.items() if k.startswith(("trajectory.", "run.", "startup."))},
+        ),
     )
     rep = _read_report(table("report", default={}), arm)
     league = _read_league(table("league", n, {}))
@@ -454,7 +509,12 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
     _read_paper(_Table(file, "paper", paper, origin), len(rep.output.columns))
     top.done()
     if integrator == "rk4-events":
-        plant_step = _rk4_step(pt, step, period, robot, friction, trajectory, duration, drive)
+        tables = tuple(top.get(k, None) for k in ("plant", "friction", "drive"))
+        plant_step = part(
+            "plant step",
+            (*tables, arm, trajectory, period, duration),
+            lambda: _rk4_step(pt, step, period, robot, friction, trajectory, duration, drive),
+        )
     else:
         plant_step = float(step)  # a number of seconds: "auto" is refused for moreau
     _check_plant_steps(
@@ -497,6 +557,7 @@ def _build(path: Path, raw: dict, origin: dict[str, str]) -> Scenario:
         laws=control.laws,
         league=league,
         drive=drive,
+        parts=parts,
     )
 
 

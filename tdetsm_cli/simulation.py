@@ -22,6 +22,7 @@ these runs a case is decided in ``engines.py``.  The sensor noise of a run is dr
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -293,11 +294,22 @@ class Prepared:
         self.spec = (
             None if isinstance(controller, str) and plugins.is_builtin(controller) else (self.label)
         )
-        self.t = control_instants(sc)
-        self.reference = sc.trajectory.sample(self.t)
-        rng = np.random.default_rng(sc.seed if seed is None else seed)
-        self.noise = sc.encoder.draw_noise(rng, self.t.shape[0], sc.n)
+        self.seed = sc.seed if seed is None else seed
         self.engine = engines.choose(sc, self.gains is not None, engine)
+
+    # the run's inputs, made when it is about to run (a batch checks every case first)
+    @functools.cached_property
+    def t(self) -> np.ndarray:
+        return control_instants(self.sc)
+
+    @functools.cached_property
+    def reference(self):
+        return self.sc.trajectory.sample(self.t)
+
+    @functools.cached_property
+    def noise(self) -> np.ndarray | None:
+        rng = np.random.default_rng(self.seed)
+        return self.sc.encoder.draw_noise(rng, self.t.shape[0], self.sc.n)
 
     def controller(self):
         """The controller object the Python driver steps."""

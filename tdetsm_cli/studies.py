@@ -10,6 +10,7 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -80,49 +81,50 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
-def run_tasks(tasks: list[tuple], workers: int | None = None) -> list:
-    """Run (scenario path, overrides, controller) tasks on ``workers`` workers; results in
-    order.  The scenarios are loaded (validated) here, once, and travel to the workers
-    (``engines.py`` decides which engine and which workers); each run's numbers are the same
-    whatever the number of workers.  A divergence or a failing plug-in comes back as its
-    exception.
+def run_tasks(tasks: list[tuple[Scenario, str]], workers: int | None = None) -> list:
+    """Run (scenario, controller) tasks on ``workers`` workers; results in order.  The
+    scenarios are validated already (a study builds its runs as variants of one loaded
+    scenario, ``Scenario.variant``) and travel to the workers (``engines.py`` decides which
+    engine and which workers); each run's numbers are the same whatever the number of
+    workers.  A divergence or a failing plug-in comes back as its exception.
     """
     workers = default_workers() if workers is None else workers
     workers = max(1, min(workers, len(tasks)))
-    cases = [
-        (load_scenario(path, overrides), controller, None) for path, overrides, controller in tasks
-    ]
-    return simulate_batch(cases, threads=workers)
+    return simulate_batch([(sc, controller, None) for sc, controller in tasks], threads=workers)
+
+
+def scenario_of(scenario: str | Path | Scenario, overrides=None, origin=None) -> Scenario:
+    """A study's scenario: loaded by name or path, or a variant of one already loaded (no
+    file read), with ``overrides`` set."""
+    if isinstance(scenario, Scenario):
+        return scenario.variant(overrides, origin) if overrides else scenario
+    return load_scenario(scenario, overrides, origin)
 
 
 ENSEMBLE = 32  # realizations of a convergence ensemble
 DITHER = 1e-9  # rad: uniform sensor dither of the realizations of a noise-free scenario
 
 
-def realizations(
-    scenario: str, controller: str, overrides: dict | None = None, count: int = ENSEMBLE
-) -> list[tuple]:
+def realizations(sc: Scenario, controller: str, count: int = ENSEMBLE) -> list[tuple]:
     """Tasks of ``count`` realizations of one run: seeds 1..count of the sensor noise, with a
     uniform dither of DITHER rad where the scenario has none (far below any encoder count,
     it only moves which samples sit at a count's edge)."""
-    sc = load_scenario(scenario, overrides)
-    over = dict(overrides or {})
+    over = {}
     if sc.encoder.noise == "none":
         over.update({"sensor.noise": "uniform", "sensor.noise_amplitude": DITHER})
-    path = str(sc.path.resolve())
-    return [(path, dict(over, **{"run.seed": j}), controller) for j in range(1, count + 1)]
+    return [(sc.variant(dict(over, **{"run.seed": j})), controller) for j in range(1, count + 1)]
 
 
 def ensemble_rms(
-    scenario: str,
+    scenario: str | Path | Scenario,
     controller: str,
     overrides: dict | None = None,
     count: int = ENSEMBLE,
     workers: int | None = None,
 ) -> np.ndarray:
     """(count, columns) RMS figures, in the scenario's report unit, of the realizations."""
-    sc = load_scenario(scenario, overrides)
-    outcomes = run_tasks(realizations(scenario, controller, overrides, count), workers)
+    sc = scenario_of(scenario, overrides)
+    outcomes = run_tasks(realizations(sc, controller, count), workers)
     for o in outcomes:
         if isinstance(o, Exception):
             raise o
@@ -131,22 +133,20 @@ def ensemble_rms(
 
 def _compare_tasks(scenario, overrides, origin, controllers, payload):
     """The validated scenario and the runs of its comparison (the payload row last)."""
-    sc = load_scenario(scenario, overrides, origin)
-    path = str(sc.path.resolve())
+    sc = scenario_of(scenario, overrides, origin)
     keys, tasks = [], []
     for name in controllers or sc.controllers:
         keys.append(name)
-        tasks.append((path, dict(overrides or {}), name))
+        tasks.append((sc, name))
     if payload is not None:
-        over = dict(overrides or {}, **{"robot.payload": payload})
-        load_scenario(scenario, over, dict(origin or {}, **{"robot.payload": "--payload"}))
+        where = dict(origin or {}, **{"robot.payload": "--payload"})
         keys.append(f"{sc.proposed}@{payload:g}")
-        tasks.append((path, over, sc.proposed))
+        tasks.append((sc.variant({"robot.payload": payload}, where), sc.proposed))
     return sc, keys, tasks
 
 
 def compare(
-    scenario: str,
+    scenario: str | Path | Scenario,
     overrides: dict | None = None,
     origin: dict | None = None,
     *,
@@ -163,7 +163,7 @@ def compare(
 
 
 def compare_outcomes(
-    scenario: str,
+    scenario: str | Path | Scenario,
     overrides: dict | None = None,
     origin: dict | None = None,
     *,
@@ -187,18 +187,16 @@ def _sweep_tasks(scenario, param, values, overrides, origin, controller):
             "dotted scenario key"
         )
     flag = f"--param {key}" if key == param else f"--{param}"
-    base = load_scenario(scenario, overrides, origin)
-    path = str(base.path.resolve())
+    base = scenario_of(scenario, overrides, origin)
     tasks = []
-    for v in values:
+    for v in values:  # each value validated (its variant built) before the first run
         value: Any = v
         if how == "scale":
             if not v > 0:
                 raise UserInputError(f"--{param} {v:g}: an M_bar scale must be > 0")
             value = (base.gains.m_bar * v).tolist()
-        over = dict(overrides or {}, **{key: value})
-        load_scenario(scenario, over, dict(origin or {}, **{key: f"{flag} {v:g}"}))  # validate
-        tasks.append((path, over, controller))
+        where = dict(origin or {}, **{key: f"{flag} {v:g}"})
+        tasks.append((base.variant({key: value}, where), controller))
     return base, tasks
 
 
@@ -251,7 +249,7 @@ def _sweep_report(
 
 
 def sweep(
-    scenario: str,
+    scenario: str | Path | Scenario,
     param: str,
     values: list[float],
     overrides: dict | None = None,
@@ -271,7 +269,11 @@ def sweep(
 
 
 def calibrate(
-    scenario: str, overrides: dict | None = None, origin: dict | None = None, *, max_evals: int = 40
+    scenario: str | Path | Scenario,
+    overrides: dict | None = None,
+    origin: dict | None = None,
+    *,
+    max_evals: int = 40,
 ) -> dict:
     """Fit the joints' Coulomb levels so that Hsia's control matches the paper's Hsia row.
 
@@ -284,7 +286,7 @@ def calibrate(
     """
     from scipy.optimize import least_squares
 
-    sc = load_scenario(scenario, overrides, origin)
+    sc = scenario_of(scenario, overrides, origin)
     target = sc.paper.get("rms", {}).get("hsia")
     if not target:
         raise UserInputError(f"{sc.path}: paper.rms.hsia: missing: nothing to calibrate against")
@@ -299,11 +301,9 @@ def calibrate(
     history = []
 
     def with_friction(fc):
-        over = dict(
-            overrides or {},
-            **{"friction.coulomb": fc.tolist(), "friction.static": (fc * ratio).tolist()},
+        return sc.variant(
+            {"friction.coulomb": fc.tolist(), "friction.static": (fc * ratio).tolist()}, origin
         )
-        return load_scenario(scenario, over, origin)
 
     def residual(x):
         fc = np.exp(x)
@@ -324,14 +324,7 @@ def calibrate(
         bounds=(np.log(fc0) - 5.0, np.log(fc0) + 5.0),
     )
     fc = np.exp(fit.x)
-    rep = compare(
-        scenario,
-        dict(
-            overrides or {},
-            **{"friction.coulomb": fc.tolist(), "friction.static": (fc * ratio).tolist()},
-        ),
-        origin,
-    )
+    rep = compare(with_friction(fc))
     rep["fit"] = {
         "fitted": "friction.coulomb (friction.static = coulomb x its ratio in the file)",
         "to": "the paper's Hsia row (paper.rms.hsia)",
@@ -391,10 +384,7 @@ def reproduce_runs(
         jobs.append(("sweep", f"{fig}: RMS against gamma, {name}", base, None, len(t)))
         tasks += t
     extra_scenarios = [load_scenario(name) for name, _ in extra]
-    tasks += [
-        (str(sc.path.resolve()), {}, controller)
-        for sc, (_, controller) in zip(extra_scenarios, extra, strict=True)
-    ]
+    tasks += [(sc, controller) for sc, (_, controller) in zip(extra_scenarios, extra, strict=True)]
     outcomes = run_tasks(tasks, workers)
     out = Reproduction({"tables": [], "sweeps": []}, [], [], [])
     i = 0

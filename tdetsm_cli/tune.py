@@ -115,7 +115,7 @@ def tune(
             f"{base.path}: tuning needs every joint's effort or torque limit "
             "(it measures noise against it)"
         )
-    searching = dict(over, **{"report.divergence_error": 1e6})  # no divergence stop
+    searching = base.variant({"report.divergence_error": 1e6})  # no divergence stop
     poses = trajectory_poses(base)  # where Lemma 2 is evaluated (the plant side)
 
     def lemma2(m) -> float:
@@ -126,9 +126,8 @@ def tune(
         cases = []
         for m in m_bars:
             for extra in extras:
-                o = dict(over if full else searching, **{"control.m_bar": [float(x) for x in m]})
-                o.update(extra)
-                cases.append((load_scenario(scenario, o), controller, None))
+                o = dict({"control.m_bar": [float(x) for x in m]}, **extra)
+                cases.append(((base if full else searching).variant(o), controller, None))
         return simulate_batch(cases, threads=threads)
 
     # 3. M_bar (module docstring): halve the start until quiet, then double together, with

@@ -119,8 +119,8 @@ def test_an_override_gives_the_same_scenario_through_every_path(tmp_path, name):
             opts = {k: v for k, v in ctx.params.items() if k in params.BY_NAME}
             assert {k: v for k, v in opts.items() if v is not None} == {name: value}
             if command is cli.compare and name == "payload":  # one more row, with the payload
-                *_, (path, over, _) = studies._compare_tasks(scenario, {}, {}, None, value)[2]
-                got["compare"] = held(load_scenario(path, over))
+                *_, (variant, _) = studies._compare_tasks(scenario, {}, {}, None, value)[2]
+                got["compare"] = held(variant)
                 continue
             got[command.name] = held(load_scenario(scenario, *cli._overrides(**opts)))
     if p.alias:
@@ -139,8 +139,8 @@ def test_an_override_gives_the_same_scenario_through_every_path(tmp_path, name):
         if p.sweep == "scale":
             expected = held(load_scenario(scenario, {p.key: (held(base) * 2.0).tolist()}))
         _, tasks = studies._sweep_tasks(scenario, p.sweep_name, [swept], {}, {}, "tsm")
-        ((path, over, _),) = tasks
-        got["sweep"] = held(load_scenario(path, over))
+        ((variant, _),) = tasks
+        got["sweep"] = held(variant)
     offered = {"run": p.flag, "compare": p.flag, "batch": p.alias, "sweep": p.sweep}
     assert set(got) == {where for where, has in offered.items() if has}
     for where, v in got.items():
