@@ -22,8 +22,8 @@ _LAZY = {
     "list_scenarios": "scenarios",
     "load_scenario": "scenarios",
     "SimulationResult": "simulation",
-    "run_controllers": "simulation",
-    "simulate": "simulation",
+    "run_controllers": "engines",
+    "simulate": "engines",
     "simulate_batch": "engines",
 }
 

@@ -16,9 +16,8 @@ import time
 
 from . import compiled, engines, plugins, registry
 from .controllers import gains_for
-from .engines import simulate_batch
+from .engines import simulate, simulate_batch
 from .scenarios import load_scenario
-from .simulation import simulate
 
 CHUNK = 100
 
@@ -140,14 +139,18 @@ def batch_case(
     values, origin = _values(duration)
     base = load_scenario(name, values, origin)
     finished = 0
+    build = own = 0.0  # s making the runs' scenarios; the runs' own wall times, summed
     t0 = time.perf_counter()
     for first in range(0, runs, CHUNK):
+        t1 = time.perf_counter()
         cases = [
             (base.variant(study_overrides(base, i)), controller, None)
             for i in range(first, min(runs, first + CHUNK))
         ]
+        build += time.perf_counter() - t1
         outcomes = simulate_batch(cases, threads=workers)
         finished += sum(1 for o in outcomes if not isinstance(o, Exception))
+        own += sum(getattr(o, "wall_time", 0.0) for o in outcomes)
         del outcomes, cases
     wall = time.perf_counter() - t0
     simulated = base.hold + base.duration
@@ -163,6 +166,11 @@ def batch_case(
         "wall_seconds": wall,
         "realtime_factor": simulated * runs / wall,
         "runs_per_second": runs / wall,
+        # where the wall time goes: a run's own time (its set-up, its loop, its result), the
+        # share of the workers' time the runs filled, the share spent making scenarios
+        "mean_run_seconds": own / max(finished, 1),
+        "worker_use": own / (wall * workers),
+        "build_share": build / wall,
     }
 
 

@@ -467,8 +467,8 @@ def run(scenario, controller, out, as_json, **opts):
     """
     from . import metrics, report, saved
     from .batchfile import Run
+    from .engines import simulate
     from .scenarios import load_scenario
-    from .simulation import simulate
 
     settings = opts.pop("settings")
     values, origin = _with_settings(*_overrides(**opts), settings)

@@ -25,9 +25,13 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
-from . import compiled
-from .errors import PluginError, UserInputError
+from . import compiled, plugins, registry, sandbox
+from .controllers import gains_for
+from .errors import PluginError, ScenarioError, SimulationDiverged, UserInputError
+from .scenarios import Scenario
+from .simulation import Prepared, SimulationResult
 
 ENGINES = ("auto", "compiled", "compiled-plant", "python")
 _noted: set = set()
@@ -40,8 +44,9 @@ def why_not_compiled(sc) -> str | None:
     return compiled.supports(sc.robot)
 
 
-def choose(sc, builtin: bool, requested: str = "auto") -> str:
-    """The engine of one case: a built-in controller (``builtin``) or not, on a scenario."""
+def choose(sc, compiled_law: bool, requested: str = "auto") -> str:
+    """The engine of one case on a scenario: its controller is a law the core has compiled
+    (``compiled_law``: the paper's family) or any other."""
     if requested not in ENGINES:
         raise UserInputError(f"engine {requested!r}: one of {', '.join(ENGINES)}")
     if requested == "auto" and os.environ.get("TDETSM_ENGINE", "").lower() == "python":
@@ -62,14 +67,83 @@ def choose(sc, builtin: bool, requested: str = "auto") -> str:
                 file=sys.stderr,
             )
         return "python"
-    if requested == "compiled" and not builtin:
+    if requested == "compiled" and not compiled_law:
         raise UserInputError(
             "engine 'compiled': only the paper's family (hsia, jin, smc, tsm, tsm-lpf) is "
             "compiled; any other controller runs on 'compiled-plant'"
         )
-    if requested == "compiled-plant" or not builtin:
+    if requested == "compiled-plant" or not compiled_law:
         return "compiled-plant"
     return "compiled"
+
+
+def prepare(
+    sc: Scenario,
+    controller: str | Any,
+    seed: int | None = None,
+    profile: bool = False,
+    engine: str = "auto",
+) -> Prepared:
+    """One case set up: which controller it is and which engine runs it.  A name of the
+    paper's family is the core's compiled law (its gains); a law after the paper (registry)
+    or a plug-in spec is built into its object here (a plug-in's options checked before
+    anything runs); an object is checked against the controller protocol."""
+    gains = instance = None
+    if isinstance(controller, str):
+        label = controller
+        if registry.is_law(controller):  # a Python law of the plug-in protocol
+            instance = registry.build(controller, sc)
+        elif plugins.is_builtin(controller):  # the paper's family: compiled in the core
+            if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
+                raise ScenarioError(
+                    f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it"
+                )
+            gains = gains_for(controller, sc.gains)
+        else:
+            instance = plugins.build(plugins.resolve(controller), sc)
+        spec = None if plugins.is_builtin(controller) else label
+    else:
+        label = str(getattr(controller, "name", type(controller).__name__))
+        instance = plugins.check_protocol(controller, repr(controller), "it")
+        spec = label
+    return Prepared(
+        sc, label, gains, instance, spec, seed, choose(sc, gains is not None, engine), profile
+    )
+
+
+def simulate(
+    scenario: Scenario,
+    controller: str | Any = "tsm",
+    *,
+    seed: int | None = None,
+    profile: bool = False,
+    engine: str = "auto",
+) -> SimulationResult:
+    """Run one scenario with one controller.
+
+    ``controller`` is a name of the built-in family (``"tsm"``, ``"hsia"``, ...), a plug-in
+    spec (``"my_law.py:MyLaw"``, ``"package.module:Class"`` or an installed plug-in's name,
+    see ``plugins.py``), or any object with the controller protocol's ``reset`` and ``step``.
+
+    ``seed`` (default: the scenario's ``run.seed``) seeds the sensor noise: the same scenario,
+    controller and seed give the same arrays, bit for bit.  ``profile`` records where the
+    wall time goes (``result.timings``: dynamics, friction events, controller, sensor,
+    bookkeeping, in s), at some cost in speed.
+
+    ``engine`` (decided here, ``choose``): "auto" runs a built-in controller wholly in the
+    compiled core and any other controller in the Python driver over the compiled plant;
+    "compiled-plant" runs the built-ins' Python controller over the compiled plant too;
+    "python" runs the Python implementation throughout (the reference).  Where the compiled
+    plant cannot go (``plant.integrator = "moreau"``, a joint type it does not take), the
+    Python implementation runs.  ``result.engine`` says which ran.
+
+    Raises ``SimulationDiverged`` when the state turns non-finite or the error passes the
+    scenario's ``report.divergence_error``, and ``PluginError`` when a plug-in fails.
+    """
+    outcome = simulate_batch([(scenario, controller, seed)], 1, profile=profile, engine=engine)[0]
+    if isinstance(outcome, Exception):
+        raise outcome
+    return outcome
 
 
 def simulate_batch(
@@ -86,10 +160,6 @@ def simulate_batch(
     alone; the other runs that hold the GIL run here one after another or, when there are
     several and ``threads`` > 1, in worker processes too.
     """
-    from . import plugins, sandbox
-    from .simulation import Prepared
-
-    start = time.perf_counter()
     out: list = [None] * len(cases)
     guest = [
         i for i, (_, c, _) in enumerate(cases) if isinstance(c, str) and not plugins.is_builtin(c)
@@ -105,7 +175,7 @@ def simulate_batch(
     prepared = {}
     for i in own:
         sc, controller, seed = cases[i]
-        prepared[i] = Prepared(sc, controller, seed, profile, engine)
+        prepared[i] = prepare(sc, controller, seed, profile, engine)
     fast = [i for i in own if prepared[i].engine == "compiled"]
     slow = [i for i in own if prepared[i].engine != "compiled"]
     if fast:
@@ -125,10 +195,6 @@ def simulate_batch(
             out[i] = _received(cases[i][1], reply)
     for i in slow:
         out[i] = _stamp(_outcome(prepared[i]), prepared[i].engine, "main")
-    wall = (time.perf_counter() - start) / max(len(out), 1)
-    for r in out:
-        if hasattr(r, "wall_time") and len(out) > 1:
-            r.wall_time = wall
     return out
 
 
@@ -139,6 +205,7 @@ def _compiled_runs(runs: list, threads: int):
     overlaps another's compiled loop."""
 
     def one(p):
+        p.start = time.perf_counter()  # its own wall time, from here to its result
         closed = p.closed_loop()
         compiled._core.run_batch([closed], 1)
         return p.finish(closed)
@@ -153,8 +220,6 @@ def _compiled_runs(runs: list, threads: int):
 def _received(spec: str, reply):
     """A worker's reply to a run: its outcome; a worker that died or overran is the run's
     PluginError, naming what happened."""
-    from . import sandbox
-
     if isinstance(reply, sandbox.WorkerDied):
         return PluginError(f"controller {spec!r}: {reply}")
     status, value = reply
@@ -166,6 +231,7 @@ def _received(spec: str, reply):
 
 
 def _outcome(p):
+    p.start = time.perf_counter()  # its own wall time, not its wait behind the others
     try:
         return p.run()
     except PluginError as exc:  # a plug-in failing inside its run stops that run only
@@ -176,3 +242,16 @@ def _stamp(result, engine: str, workers: str):
     if hasattr(result, "engine"):
         result.engine, result.workers = engine, workers
     return result
+
+
+def run_controllers(
+    scenario: Scenario, controllers: list[str] | None = None, *, seed: int | None = None
+) -> dict[str, SimulationResult | SimulationDiverged]:
+    """Run several controllers on the same plant and noise; a divergence is kept, not raised."""
+    outcomes: dict[str, SimulationResult | SimulationDiverged] = {}
+    for name in controllers or scenario.controllers:
+        try:
+            outcomes[name] = simulate(scenario, name, seed=seed)
+        except SimulationDiverged as exc:
+            outcomes[name] = exc
+    return outcomes

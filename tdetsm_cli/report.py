@@ -530,11 +530,15 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
         return
     table = Table(
         title="Batches: a gamma x beta x seed study (aggregate)",
-        caption="sim s per wall s over all runs; includes loading the scenarios and "
-        "building the results",
+        caption="sim s per wall s over all runs; includes making the scenarios (variants of "
+        "one load) and building the results.  run s = a run's own wall time, set-up to "
+        "result (compare a single run's: the study's gammas and betas run slower or faster "
+        "than the scenario's); use = the runs' time over workers x wall; build = the share "
+        "of the wall time spent making the scenarios",
         caption_justify="left",
     )
-    for name in ("case", "runs", "workers", "finished", "wall s", "runs / s", "sim s / wall s"):
+    names = ("case", "runs", "workers", "finished", "wall s", "runs / s", "sim s / wall s")
+    for name in (*names, "run s", "use", "build"):
         table.add_column(name, justify="left" if name == "case" else "right")
     for r in batches:
         table.add_row(
@@ -545,6 +549,9 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
             f"{r['wall_seconds']:.2f}",
             f"{r['runs_per_second']:.1f}",
             f"{r['realtime_factor']:.0f}",
+            f"{r['mean_run_seconds']:.3f}",
+            f"{100 * r['worker_use']:.0f} %",
+            f"{100 * r['build_share']:.1f} %",
         )
     print_table(keep_values(table), console)
 

@@ -1,7 +1,8 @@
 """Where a plug-in's code runs: worker processes that it can only harm itself in.
 
 A plug-in is someone else's code.  tdetsm imports it, builds it and steps it only here, in
-worker processes (``python -m tdetsm_cli.sandbox``) that the command's own process survives:
+worker processes (``python -m tdetsm_cli.worker``, worker.py) that the command's own process
+survives:
 
 - whatever the plug-in does (raise any exception, ``sys.exit``, ``os._exit``, ``os.abort``, a
   signal, a hang past ``time_limit()``), the run it was in comes back as that run's
@@ -32,10 +33,11 @@ import struct
 import subprocess
 import sys
 import threading
-import time
-from collections.abc import Callable
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
+
+from .errors import UserInputError
 
 TIME_LIMIT = 600.0  # s, the longest one plug-in run may take before it is stopped
 TIME_LIMIT_ENV = "TDETSM_PLUGIN_TIME_LIMIT"  # overrides TIME_LIMIT (seconds > 0)
@@ -44,8 +46,6 @@ _HEADER = struct.Struct("<Q")
 
 def time_limit() -> float:
     """The per-run time limit of a plug-in, s: TDETSM_PLUGIN_TIME_LIMIT, else TIME_LIMIT."""
-    from .errors import UserInputError
-
     text = os.environ.get(TIME_LIMIT_ENV)
     if text is None:
         return TIME_LIMIT
@@ -70,7 +70,7 @@ def describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def _send(stream, obj) -> None:
+def send(stream, obj) -> None:
     data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
     stream.write(_HEADER.pack(len(data)) + data)
     stream.flush()
@@ -87,7 +87,7 @@ def _read_exact(fd: int, size: int) -> bytes | None:
     return b"".join(chunks)
 
 
-def _receive(fd: int):
+def receive(fd: int):
     head = _read_exact(fd, _HEADER.size)
     if head is None:
         raise EOFError
@@ -119,7 +119,7 @@ class Worker:
     def __init__(self):
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "tdetsm_cli.sandbox"],
+            [sys.executable, "-m", "tdetsm_cli.worker"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             env=env,
@@ -132,7 +132,7 @@ class Worker:
         """Send one request and wait for its reply; WorkerDied if the process ends first or
         takes longer than ``timeout`` seconds (then it is killed)."""
         try:
-            _send(self.proc.stdin, request)
+            send(self.proc.stdin, request)
         except (BrokenPipeError, OSError):
             self.kill()
             raise WorkerDied(_why_ended(self.proc.returncode)) from None
@@ -144,7 +144,7 @@ class Worker:
                     f"it ran longer than the time limit of {timeout:g} s ({TIME_LIMIT_ENV})"
                 )
         try:
-            return _receive(self.fd)
+            return receive(self.fd)
         except (EOFError, OSError, pickle.UnpicklingError):
             with contextlib.suppress(subprocess.TimeoutExpired):
                 self.proc.wait(2.0)  # it is ending: its own status, not our kill's
@@ -270,130 +270,12 @@ def run_all(requests: list, workers: int, timeout: float | None = None) -> list:
     return out
 
 
-# ---- the worker's side ---------------------------------------------------------------------
-
-
-def _die_with_parent() -> None:
-    """The worker ends when its parent does: PR_SET_PDEATHSIG where Linux has it (fired when
-    the parent's thread that started it ends: the spawner thread, which lives as long as the
-    parent), and a watchdog thread that sees the parent change."""
-    parent = os.getppid()
-    with contextlib.suppress(Exception):
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    if os.getppid() != parent:  # the parent left before prctl took
-        os._exit(0)
-
-    def watch() -> None:
-        while True:
-            time.sleep(0.5)
-            if os.getppid() != parent:
-                os._exit(0)
-
-    threading.Thread(target=watch, daemon=True).start()
-
-
-def _inspect(payload: tuple[str, str]) -> dict:
-    """What a plug-in takes (plugins.signature) and its TUNABLE declaration (None where it
-    has none; its repr where it does not pickle, which the declaration check then refuses)."""
-    from . import plugins
-
-    spec, folder = payload
-    os.chdir(folder)
-    factory = plugins.resolve(spec).factory
-    tunable = getattr(factory, "TUNABLE", None)
-    try:
-        pickle.dumps(tunable)
-    except Exception:
-        tunable = repr(tunable)
-    return {**plugins.signature(factory), "tunable": tunable}
-
-
-def _run(payload: tuple) -> Any:
-    """One run: its result, or its SimulationDiverged or PluginError (returned, not raised),
-    stamped with the engine that ran it."""
-    from .errors import PluginError, SimulationDiverged, TdetsmError
-    from .simulation import Prepared
-
-    sc, spec, seed, profile, engine, folder, filters = payload
-    os.chdir(folder)
-    _warn_as(filters)
-    try:
-        p = Prepared(sc, spec, seed, profile, engine)
-        result = p.run()
-    except (SimulationDiverged, PluginError) as exc:
-        return exc
-    except TdetsmError:
-        raise
-    except BaseException as exc:  # whatever the plug-in raised
-        return PluginError(f"controller {spec!r}: raised {describe(exc)}")
-    if not isinstance(result, SimulationDiverged):
-        result.engine, result.workers = p.engine, "processes"
-    return result
-
-
 def warning_filters() -> list:
     """The command's filters of the built-in warning classes (the CLI ignores
     RuntimeWarning), as a worker sets them for a run."""
-    import warnings
-
     out = []
     for action, message, category, module, lineno in warnings.filters:
         if category.__module__ == "builtins":
             text, where = (getattr(x, "pattern", x) or "" for x in (message, module))
             out.append((action, text, category, where, lineno))
     return out
-
-
-def _warn_as(filters: list) -> None:
-    import warnings
-
-    warnings.resetwarnings()
-    for action, text, category, where, lineno in reversed(filters):
-        warnings.filterwarnings(action, text, category, where, lineno)
-
-
-HANDLERS: dict[str, Callable] = {"inspect": _inspect, "run": _run}
-
-
-def serve() -> None:
-    """The worker: requests in on stdin, replies out on a copy of the original fd 1; fd 1
-    itself becomes fd 2, so what a plug-in prints goes to the command's stderr."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with_parent()
-    channel = os.fdopen(os.dup(1), "wb")
-    os.dup2(2, 1)
-    sys.stdout = sys.stderr
-    source = sys.stdin.buffer.fileno()
-    while True:
-        try:
-            kind, payload = _receive(source)
-        except EOFError:
-            break
-        try:
-            reply = ("ok", HANDLERS[kind](payload))
-        except BaseException as exc:  # the plug-in's failure, whatever it is
-            reply = ("error", _picklable(exc))
-        try:
-            _send(channel, reply)
-        except Exception as exc:  # a reply that does not pickle: say so instead
-            _send(channel, ("error", RuntimeError(f"its result cannot be sent: {describe(exc)}")))
-    os._exit(0)  # a plug-in's threads do not keep the worker alive
-
-
-def _picklable(exc: BaseException) -> BaseException:
-    from .errors import TdetsmError
-
-    if isinstance(exc, TdetsmError):
-        try:
-            pickle.dumps(exc)
-            return exc
-        except Exception:
-            pass
-    return RuntimeError(describe(exc))
-
-
-if __name__ == "__main__":
-    serve()

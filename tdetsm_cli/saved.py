@@ -42,12 +42,12 @@ import numpy as np
 from . import paths, store
 from .batchfile import Run
 from .controllers import CONTROLLERS
-from .engines import ENGINES, choose
+from .engines import ENGINES, choose, simulate
 from .errors import UserInputError
 from .paths import printable
 from .plugins import is_builtin
 from .scenarios import LENGTH_UNITS, UNITS, Scenario, scenario_from_raw
-from .simulation import SimulationResult, simulate
+from .simulation import SimulationResult
 
 _MISSING = object()
 

@@ -15,7 +15,7 @@ applied before validation, so they are checked the same way; their short names (
 ``_read_plant``, ``_read_friction``, ``_read_disturbance``, ``_read_sensor``,
 ``_read_actuator``, ``_read_trajectory``, ``_read_startup``, ``_read_run``, ``_read_report``,
 ``_read_paper``; a reader takes its table (``_Table``) and what it needs of earlier ones.
-The RK4 plant step is the plant's answer (eventplant.choose_step) and the ``moves``
+The RK4 plant step is the plant's answer (plantstep.choose_step) and the ``moves``
 trajectory is planned in trajectories.py; this module reads and checks the keys.
 """
 
@@ -42,11 +42,11 @@ from .catalog import (  # noqa: F401 (the API offers them here too)
 )
 from .controllers import CONTROLLERS, Gains
 from .disturbance import Constant, Disturbance, Sine, Spring
-from .drivetrain import Drive
+from .drive import Drive
 from .errors import RobotError, ScenarioError, UserInputError
-from .eventplant import StepError, choose_step
 from .friction import JointFriction, too_many_dry_joints
 from .paths import data_dir, show_path
+from .plantstep import StepError, choose_step
 from .robots import Robot, load_robot, with_armature, with_payload
 from .sensors import Encoder, encoder_resolution
 from .trajectories import (
@@ -752,7 +752,7 @@ def _read_plant(pt: _Table, period: float) -> tuple[str, float | str]:
     friction and trajectory are known)."""
     integrator = pt.string("integrator", "rk4-events", choices=["rk4-events", "moreau"])
     # rk4-events: "auto" (the default) is the longest step dividing the period that resolves
-    # the fastest viscous mode (eventplant.choose_step)
+    # the fastest viscous mode (plantstep.choose_step)
     step = pt.get("step", "auto" if integrator == "rk4-events" else period / 10.0)
     if step == "auto" and integrator != "rk4-events":
         raise pt.fail("step", '"auto" is for integrator = "rk4-events"; give the moreau step in s')
@@ -1067,7 +1067,7 @@ def _rk4_step(
     drive: Drive | None = None,
 ) -> float:
     """The RK4 plant step for the fastest viscous decay and drive-train oscillation along the
-    reference (41 poses over the run and the start): eventplant.choose_step, its refusal
+    reference (41 poses over the run and the start): plantstep.choose_step, its refusal
     named as plant.step."""
     t = np.linspace(0.0, duration, 41)
     poses = np.vstack([trajectory.start[None, :], trajectory.sample(t)[0]])

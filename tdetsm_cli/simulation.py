@@ -31,11 +31,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from . import compiled, plugins, registry
+from . import compiled, plugins
 from .actuator import Torque
-from .controllers import TDEController, gains_for
+from .controllers import TDEController
 from .drivetrain import DrivePlant
-from .errors import PluginError, ScenarioError, SimulationDiverged
+from .errors import PluginError, SimulationDiverged
 from .eventplant import EventPlant
 from .friction import FrictionSolveError
 from .plant import Plant
@@ -88,7 +88,7 @@ class SimulationResult:
     columns: tuple = ()
     error: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # in the output space
     payload: float = 0.0
-    wall_time: float = 0.0
+    wall_time: float = 0.0  # s, this run's own: from its set-up to its result, on its worker
     timings: dict = field(default_factory=dict)
     space: str = "joint"  # the error's space: joint, or cartesian (a frame's position)
     engine: str = ""  # what ran it: compiled, compiled-plant or python (engines.py)
@@ -220,82 +220,30 @@ def control_instants(scenario: Scenario) -> np.ndarray:
     return -scenario.hold + L * np.arange(k_end + 1)
 
 
-def simulate(
-    scenario: Scenario,
-    controller: str | Any = "tsm",
-    *,
-    seed: int | None = None,
-    profile: bool = False,
-    engine: str = "auto",
-) -> SimulationResult:
-    """Run one scenario with one controller.
-
-    ``controller`` is a name of the built-in family (``"tsm"``, ``"hsia"``, ...), a plug-in
-    spec (``"my_law.py:MyLaw"``, ``"package.module:Class"`` or an installed plug-in's name,
-    see ``plugins.py``), or any object with the controller protocol's ``reset`` and ``step``.
-
-    ``seed`` (default: the scenario's ``run.seed``) seeds the sensor noise: the same scenario,
-    controller and seed give the same arrays, bit for bit.  ``profile`` records where the
-    wall time goes (``result.timings``: dynamics, friction events, controller, sensor,
-    bookkeeping, in s), at some cost in speed.
-
-    ``engine`` (``engines.py`` decides): "auto" runs a built-in controller wholly in the
-    compiled core and any other controller in this loop over the compiled plant;
-    "compiled-plant" runs the built-ins' Python controller over the compiled plant too;
-    "python" runs the Python implementation throughout (the reference).  Where the compiled
-    plant cannot go (``plant.integrator = "moreau"``, a joint type it does not take), the
-    Python implementation runs.  ``result.engine`` says which ran.
-
-    Raises ``SimulationDiverged`` when the state turns non-finite or the error passes the
-    scenario's ``report.divergence_error``, and ``PluginError`` when a plug-in fails.
-    """
-    from .engines import simulate_batch
-
-    outcome = simulate_batch([(scenario, controller, seed)], 1, profile=profile, engine=engine)[0]
-    if isinstance(outcome, Exception):
-        raise outcome
-    return outcome
-
-
 class Prepared:
-    """One run set up: the controller resolved (and a plug-in built, so that its options are
-    checked before anything runs), the gains, time grid, reference and sensor noise, and the
-    engine that will run it."""
+    """One run set up (``engines.prepare`` decides its controller and engine): the gains of a
+    compiled law or the controller object, the time grid, reference and sensor noise (made
+    when the run is about to run), and how it runs and finishes."""
 
     def __init__(
         self,
         sc: Scenario,
-        controller,
+        label: str,
+        gains,
+        instance,
+        spec: str | None,
         seed: int | None,
+        engine: str,
         profile: bool = False,
-        engine: str = "auto",
     ):
-        from . import engines
-
         self.start = time.perf_counter()
         self.sc, self.profile = sc, profile
-        self.gains = self.instance = None
-        if isinstance(controller, str):
-            self.label = controller
-            if registry.is_law(controller):  # a Python law of the plug-in protocol
-                self.instance = registry.build(controller, sc)
-            elif plugins.is_builtin(controller):
-                if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
-                    raise ScenarioError(
-                        f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it"
-                    )
-                self.gains = gains_for(controller, sc.gains)
-            else:
-                self.instance = plugins.build(plugins.resolve(controller), sc)
-        else:
-            self.label = str(getattr(controller, "name", type(controller).__name__))
-            self.instance = plugins.check_protocol(controller, repr(controller), "it")
-        # what errors name: a plug-in (None: a built-in, whose failures are its divergence)
-        self.spec = (
-            None if isinstance(controller, str) and plugins.is_builtin(controller) else (self.label)
-        )
+        self.label = label  # the controller's name in the result
+        self.gains = gains  # the compiled family's gains (controllers.gains_for), or None
+        self.instance = instance  # else: the controller object the driver steps
+        self.spec = spec  # what errors name: a plug-in (None: shipped, its failure a divergence)
         self.seed = sc.seed if seed is None else seed
-        self.engine = engines.choose(sc, self.gains is not None, engine)
+        self.engine = engine
 
     # the run's inputs, made when it is about to run (a batch checks every case first)
     @functools.cached_property
@@ -736,16 +684,3 @@ def frame_positions(output, q: np.ndarray) -> np.ndarray:
         pin.forwardKinematics(model, data, q[k])
         x[k] = pin.updateFramePlacement(model, data, fid).translation[axes]
     return x
-
-
-def run_controllers(
-    scenario: Scenario, controllers: list[str] | None = None, *, seed: int | None = None
-) -> dict[str, SimulationResult | SimulationDiverged]:
-    """Run several controllers on the same plant and noise; a divergence is kept, not raised."""
-    outcomes: dict[str, SimulationResult | SimulationDiverged] = {}
-    for name in controllers or scenario.controllers:
-        try:
-            outcomes[name] = simulate(scenario, name, seed=seed)
-        except SimulationDiverged as exc:
-            outcomes[name] = exc
-    return outcomes

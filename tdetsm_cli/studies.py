@@ -16,10 +16,9 @@ from typing import Any
 import numpy as np
 
 from . import metrics, params
-from .engines import simulate_batch
+from .engines import simulate, simulate_batch
 from .errors import SimulationDiverged, UserInputError
 from .scenarios import Scenario, load_scenario
-from .simulation import simulate
 
 # option name: (scenario key, how a value becomes the override, unit), from the registry
 SWEEP_PARAMS = params.sweep_params()

@@ -11,9 +11,9 @@ import pytest
 from scipy.optimize import brentq
 
 from tdetsm_cli.actuator import Actuator
+from tdetsm_cli.engines import simulate
 from tdetsm_cli.errors import ScenarioError
 from tdetsm_cli.scenarios import load_scenario
-from tdetsm_cli.simulation import simulate
 
 PERIOD = 1e-3
 TAU_C = 2.0  # N m, the step

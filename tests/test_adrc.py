@@ -13,9 +13,9 @@ import pytest
 from test_laws import run, sequence, shared_gains
 
 from tdetsm_cli.controllers import Gains, TDEController
+from tdetsm_cli.engines import simulate
 from tdetsm_cli.laws import adrc, spec
 from tdetsm_cli.scenarios import load_scenario
-from tdetsm_cli.simulation import simulate
 
 L = 1e-3
 K_P, K_D = 100.0, 20.0

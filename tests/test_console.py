@@ -161,6 +161,9 @@ def bench_rows() -> tuple[dict, list[dict]]:
         "wall_seconds": 12.5,
         "runs_per_second": 80.1,
         "realtime_factor": 400.0,
+        "mean_run_seconds": 0.0247,
+        "worker_use": 0.934,
+        "build_share": 0.021,
     }
     return {"load_seconds": 0.01}, [single, plugin, batch]
 
@@ -170,7 +173,8 @@ def test_bench_tables_are_whole_at_80_columns():
     report.print_bench(*bench_rows(), Console(file=out, width=80))
     text = out.getvalue()
     lines = whole(text)
-    for value in ("406", "0.012", "252.4", "12.9x", "10.6-21.1", "9.7e-17", "80.1", "80 %"):
+    single = ("406", "0.012", "252.4", "12.9x", "10.6-21.1", "9.7e-17")
+    for value in (*single, "80.1", "80 %", "0.025", "93 %", "2.1 %"):
         assert any(value in line for line in lines), value
     assert "(continued)" in text  # the times and the shares: two tables of the case each
 

@@ -13,12 +13,13 @@ import pinocchio as pin
 import pytest
 
 from tdetsm_cli.disturbance import Disturbance
-from tdetsm_cli.drivetrain import Drive, DrivePlant
+from tdetsm_cli.drive import Drive
+from tdetsm_cli.drivetrain import DrivePlant
+from tdetsm_cli.engines import simulate
 from tdetsm_cli.errors import ScenarioError
 from tdetsm_cli.friction import JointFriction
 from tdetsm_cli.robots import load_robot
 from tdetsm_cli.scenarios import load_scenario
-from tdetsm_cli.simulation import simulate
 
 LOCKED = JointFriction(np.zeros(1), np.full(1, 1e9), np.full(1, 1e9), np.ones(1))  # stiction
 
@@ -173,7 +174,7 @@ def test_scara_flex_keeps_hsia_last_and_takes_the_proposed_laws_margin():
     one-period delay, Hsia's law is still the worst on both axes by a factor of 4 or more,
     but the proposed law's margin over Jin's shrinks on both axes and is gone on Y (measured:
     Jin / proposed 4.3 and 3.6 on scara-circle, 1.20 and 0.88 on scara-flex)."""
-    from tdetsm_cli.simulation import run_controllers
+    from tdetsm_cli.engines import run_controllers
 
     margins = {}
     for name in ("scara-circle", "scara-flex"):

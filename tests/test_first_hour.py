@@ -118,7 +118,7 @@ def test_units_follow_each_joints_type(tmp_path):
     their efforts forces (N), in the table, --json and the figures; the arm's joints keep the
     angle unit (issue 23: the fingers' metres were printed as if radians)."""
     from tdetsm_cli import metrics, plots
-    from tdetsm_cli.simulation import run_controllers
+    from tdetsm_cli.engines import run_controllers
 
     over = {"robot.urdf": "panda", "run.duration": 0.3}
     sc = load_scenario("track", over)

@@ -8,7 +8,7 @@ from textedit import replaced
 
 from tdetsm_cli import ScenarioError, cli, load_scenario, params, studies
 from tdetsm_cli.batchfile import ALIASES, load_batch
-from tdetsm_cli.eventplant import MAX_SUBSTEPS, RK4_LIMIT, StepError, choose_step
+from tdetsm_cli.plantstep import MAX_SUBSTEPS, RK4_LIMIT, StepError, choose_step
 from tdetsm_cli.robots import load_robot
 from tdetsm_cli.studies import SWEEP_PARAMS
 

@@ -275,7 +275,7 @@ def test_each_controller_keeps_its_colour_across_figures(tmp_path):
     runs of one controller keep its colour, their dashes and labels telling them apart."""
     from matplotlib.colors import to_hex
 
-    from tdetsm_cli.simulation import run_controllers
+    from tdetsm_cli.engines import run_controllers
     from tdetsm_cli.style import CONTROLLER_COLOURS
 
     over = {"run.duration": 0.5}

@@ -14,8 +14,9 @@ from test_cli import ENV, tdetsm
 
 from tdetsm_cli import compiled, load_scenario, simulate
 from tdetsm_cli.controllers import TDEController
+from tdetsm_cli.engines import prepare
 from tdetsm_cli.errors import PluginError, ScenarioError
-from tdetsm_cli.simulation import Prepared, drive, periods
+from tdetsm_cli.simulation import drive, periods
 
 SHORT = {"run.duration": 1.0, "startup.hold": 0.2}
 
@@ -149,7 +150,7 @@ def test_on_a_whole_puma_run_the_two_plants_differ_only_as_round_off_grows():
 def test_drive_over_the_compiled_loop_is_the_closed_loop_bit_for_bit():
     """The Python driver with the compiled controller object equals _core.run_batch."""
     sc = load_scenario("sim-one", {"run.duration": 2.0})
-    p = Prepared(sc, "tsm", None)
+    p = prepare(sc, "tsm", None)
     closed = p.closed_loop()
     compiled._core.run_batch([closed], 1)
     a = p.finish(closed)
@@ -246,7 +247,7 @@ def test_the_compiled_driver_is_the_python_driver_bit_for_bit(make):
     """_core.Loop.drive (C++) and simulation.periods (Python), each over a compiled loop of its
     own: the same periods, torques, logs and logged terms to the bit, the same failure."""
     sc = load_scenario("sim-two", {"run.duration": 0.3, "startup.hold": 0.1})
-    p = Prepared(sc, "tsm", None)
+    p = prepare(sc, "tsm", None)
     rows = [list(r) for r in p.reference]
     got = []
     for run in ("compiled", "python"):
@@ -275,7 +276,7 @@ def test_the_terms_rule_and_interrupts_in_the_compiled_driver():
     float32 alike); a term that changes length or goes is not logged.  Ctrl-C in a law stops
     the run as Ctrl-C, not as the law's failure."""
     sc = load_scenario("sim-two", {"run.duration": 0.3, "startup.hold": 0.1})
-    p = Prepared(sc, "tsm", None)
+    p = prepare(sc, "tsm", None)
     rows = [list(r) for r in p.reference]
 
     def run(ctrl):
@@ -518,7 +519,7 @@ def test_shape_and_dtype_errors_name_the_argument():
         compiled._core.Plant(**dict(arrays, joint_type=arrays["joint_type"].astype(np.int64)))
     with pytest.raises(ValueError, match=r"Plant: joint_type: code 9 of joint 1"):
         compiled._core.Plant(**dict(arrays, joint_type=np.array([9, 0, 0], dtype=np.int32)))
-    p = Prepared(sc, "tsm", None)
+    p = prepare(sc, "tsm", None)
     with pytest.raises(
         ValueError,
         match=r"Loop: q_des: expected .* shape \(1101, 3\), got float64 array of shape \(1100, 3\)",

@@ -311,7 +311,7 @@ def test_a_run_in_memory_plots_as_its_saved_run(tmp_path):
     """plots.ResultRun, the page's adapter, gives the figures what a saved run gives them:
     the same arrays, the same description, the same curve labels."""
     from tdetsm_cli.batchfile import Run
-    from tdetsm_cli.simulation import simulate
+    from tdetsm_cli.engines import simulate
 
     sc = load_scenario("sim-one", {"run.duration": 0.3})
     res = simulate(sc, "jin")

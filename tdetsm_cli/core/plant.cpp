@@ -505,7 +505,7 @@ struct Arm {
     Vec qdd, thdd, f, d;
   };
 
-  // drivetrain.Drive.torque: K dz(x) + D x_dot in contact, exactly 0 inside the gap
+  // drive.Drive.torque: K dz(x) + D x_dot in contact, exactly 0 inside the gap
   Vec spring(const Vec& x, const Vec& rate, const Vec& c) const {
     Vec out(n);
     for (int i = 0; i < n; ++i) {
