@@ -24,6 +24,7 @@ from . import _core
 
 JOINT_TYPES: dict[str, int] = _core.JOINT_TYPES
 TERM_KINDS: dict[str, int] = _core.TERM_KINDS
+TERM_SLOTS: dict[str, dict[str, str]] = _core.TERM_SLOTS
 STATUS: dict[int, str] = _core.STATUS
 MAXJ: int = _core.MAXJ
 
@@ -118,16 +119,18 @@ def _drive_arrays(sc) -> dict:
 
 
 def _term(term, n: int) -> tuple:
-    """(kind, a, b, f, phi) of one disturbance term (core.hpp's TERM_KINDS)."""
+    """(kind, a, b, f, phi) of one disturbance term, each slot filled from the field the core's
+    TERM_SLOTS names for its class (core.hpp); a term the core does not know raises."""
     name = type(term).__name__
+    if name not in TERM_KINDS:
+        raise TypeError(f"the compiled core has no disturbance term {name}")
+    fields = TERM_SLOTS[name]
+
+    def slot(key: str, empty):
+        return getattr(term, fields[key]) if key in fields else empty
+
     zero = np.zeros(n)
-    if name == "Spring":
-        return TERM_KINDS[name], term.stiffness, term.rest, 0.0, 0.0
-    if name == "Sine":
-        return TERM_KINDS[name], term.amplitude, zero, term.frequency, term.phase
-    if name == "Constant":
-        return TERM_KINDS[name], term.value, zero, 0.0, 0.0
-    raise TypeError(f"the compiled core has no disturbance term {name}")
+    return TERM_KINDS[name], slot("a", zero), slot("b", zero), slot("f", 0.0), slot("phi", 0.0)
 
 
 def plant(sc) -> _core.Plant:

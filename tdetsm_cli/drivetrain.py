@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from . import _core
 from .disturbance import Disturbance
 from .drive import Drive
 from .eventplant import illinois
@@ -43,8 +44,8 @@ from .friction import JointFriction
 from .plant import PeriodTorques
 from .robots import Robot
 
-MAX_EVENTS = 40  # per advance (a period, or a piece of a delayed one); past it, modes change
-# at step ends only (a fallback)
+MAX_EVENTS: int = _core.MAX_EVENTS  # per advance (core.hpp); past it, modes change at step
+# ends only (a fallback)
 
 
 @dataclass

@@ -30,17 +30,17 @@ import time
 import numpy as np
 import pinocchio as pin
 
+from . import _core
 from .disturbance import Disturbance
 from .friction import FrictionSolver, JointFriction
 from .plant import PeriodTorques, Plant
 from .robots import Robot, mass_matrix
 
-MAX_EVENTS = 40  # per advance (a period, or a piece of a delayed one), before the Moreau scheme
-DECIDE_STEP = 1e-6  # s, the short step of the mode decision: long enough that the impulses
-# (~ h F_s) stand far above the round-off of M v (~1e-16 |M v|), short enough that no sliding
-# joint can stop in it unless it is at rest already
-LOCATE_ITER = 60  # most evaluations to locate one event to 1e-10 of the step
-FALLBACK_STEPS = 100  # Moreau steps per remaining period in a fallback
+# the event plant's constants, defined once in the core (core.hpp) for both plants
+MAX_EVENTS: int = _core.MAX_EVENTS  # per advance, before the Moreau scheme
+DECIDE_STEP: float = _core.DECIDE_STEP  # s, the short step of the mode decision
+LOCATE_ITER: int = _core.LOCATE_ITER  # most evaluations to locate one event
+FALLBACK_STEPS: int = _core.FALLBACK_STEPS  # Moreau steps per remaining period in a fallback
 
 
 def illinois(G, glo: float, ghi: float, trig: np.ndarray) -> float:

@@ -161,3 +161,18 @@ def test_whole_paper_runs_of_the_two_engines_agree_in_their_rms(name):
         ref = simulate(sc, controller, engine="python")
         assert (fast.engine, ref.engine) == ("compiled", "python")
         assert np.allclose(fast.rms(), ref.rms(), rtol=0.02, atol=0.0), (controller, fast.rms())
+
+
+def test_the_cores_table_lays_out_every_field_of_every_disturbance_term():
+    """core.hpp's TERM_SLOTS is the one layout of a term (compiled.py reads it): each of
+    disturbance.py's term classes is a kind the core knows, and every field of it fills a
+    slot, so a field added to a class without the core is caught here."""
+    import dataclasses
+
+    from tdetsm_cli import disturbance
+
+    classes = {c.__name__: c for c in (disturbance.Spring, disturbance.Sine, disturbance.Constant)}
+    assert set(compiled.TERM_SLOTS) == set(compiled.TERM_KINDS) == set(classes)
+    for name, slots in compiled.TERM_SLOTS.items():
+        assert set(slots) <= {"a", "b", "f", "phi"}
+        assert set(slots.values()) == {f.name for f in dataclasses.fields(classes[name])}, name

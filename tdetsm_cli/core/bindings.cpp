@@ -332,6 +332,19 @@ NB_MODULE(_core, m) {
   nb::dict kinds;
   for (int i = 0; i < tdetsm::N_TERM_KINDS; ++i) kinds[tdetsm::TERM_KINDS[i]] = nb::int_(i);
   m.attr("TERM_KINDS") = kinds;
+  nb::dict slots;
+  for (int i = 0; i < tdetsm::N_TERM_KINDS; ++i) {
+    nb::dict fields;
+    for (int j = 0; j < 4; ++j)
+      if (tdetsm::TERM_SLOTS[i][j][0] != '\0')
+        fields[tdetsm::TERM_SLOT_NAMES[j]] = tdetsm::TERM_SLOTS[i][j];
+    slots[tdetsm::TERM_KINDS[i]] = fields;
+  }
+  m.attr("TERM_SLOTS") = slots;
+  m.attr("MAX_EVENTS") = tdetsm::MAX_EVENTS;
+  m.attr("DECIDE_STEP") = tdetsm::DECIDE_STEP;
+  m.attr("LOCATE_ITER") = tdetsm::LOCATE_ITER;
+  m.attr("FALLBACK_STEPS") = tdetsm::FALLBACK_STEPS;
   m.attr("MAXJ") = MAXJ;
   m.attr("CONVEX_TOLERANCE") = tdetsm::CONVEX_TOLERANCE;
 

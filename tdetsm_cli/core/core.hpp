@@ -33,10 +33,25 @@ constexpr const char* JOINT_TYPES[] = {
     "JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"};
 constexpr int N_JOINT_TYPES = 8;
 
-// Disturbance term kinds (disturbance.py): spring tau = a (q - b); sine tau = a sin(2 pi f t +
-// phi); constant tau = a.
+// Disturbance term kinds (disturbance.py's classes): spring tau = a (q - b); sine tau =
+// a sin(2 pi f t + phi); constant tau = a.  TERM_SLOTS names the field of each class that fills
+// a slot (a, b: per joint; f, phi: numbers; "" leaves it at zero): compiled.py lays a term out
+// by this table alone.
 constexpr const char* TERM_KINDS[] = {"Spring", "Sine", "Constant"};
 constexpr int N_TERM_KINDS = 3;
+constexpr const char* TERM_SLOT_NAMES[] = {"a", "b", "f", "phi"};
+constexpr const char* TERM_SLOTS[N_TERM_KINDS][4] = {
+    {"stiffness", "rest", "", ""}, {"amplitude", "", "frequency", "phase"}, {"value", "", "", ""}};
+
+// The event plant's constants (plant.cpp, and its Python reference eventplant.py, which reads
+// them from here).
+constexpr int MAX_EVENTS = 40;  // per advance (a period, or a piece of a delayed one); past it,
+// the Moreau scheme (a rigid arm) or mode changes at step ends only (a drive train)
+constexpr double DECIDE_STEP = 1e-6;  // s, the short step of the mode decision: long enough
+// that the impulses (~ h F_s) stand far above the round-off of M v (~1e-16 |M v|), short enough
+// that no sliding joint can stop in it unless it is at rest already
+constexpr int LOCATE_ITER = 60;      // most evaluations to locate one event to 1e-10 of the step
+constexpr int FALLBACK_STEPS = 100;  // Moreau steps per remaining period in a fallback
 
 // Everything that defines an arm and its plant, flat arrays of n joints (T terms):
 // joint_type (n), parent (n, 0 = the world), axis (n x 3), placement in the parent (n x 12:

@@ -67,11 +67,6 @@ typedef ArmJoints<double, 0> J;
 typedef Eigen::Matrix<double, Eigen::Dynamic, 1, 0, MAXJ, 1> Vec;
 typedef Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, MAXJ, MAXJ> Mat;
 
-constexpr double DECIDE_STEP = 1e-6;  // eventplant.py
-constexpr int MAX_EVENTS = 40;
-constexpr int LOCATE_ITER = 60;
-constexpr int FALLBACK_STEPS = 100;
-
 }  // namespace tdetsm
 
 namespace tdetsm {
