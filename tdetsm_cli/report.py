@@ -530,11 +530,9 @@ def print_bench(head: dict, rows: list[dict], console: Console) -> None:
         return
     table = Table(
         title="Batches: a gamma x beta x seed study (aggregate)",
-        caption="sim s per wall s over all runs; includes making the scenarios (variants of "
-        "one load) and building the results.  run s = a run's own wall time, set-up to "
-        "result (compare a single run's: the study's gammas and betas run slower or faster "
-        "than the scenario's); use = the runs' time over workers x wall; build = the share "
-        "of the wall time spent making the scenarios",
+        caption="sim s / wall s over all runs, making their scenarios and results included; "
+        "run s: a run's own time, set-up to result; use: the runs' time / (workers x "
+        "wall); build: the wall time's share spent making the scenarios",
         caption_justify="left",
     )
     names = ("case", "runs", "workers", "finished", "wall s", "runs / s", "sim s / wall s")
