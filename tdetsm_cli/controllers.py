@@ -29,12 +29,64 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .laws.spec import INF, Gain
+
+# The paper's family, declared here once (registry.py, style.py, the tuner and the docs read
+# it): each member's one line, how tables name its row (its equation), its colour in every
+# figure, and its own gains that ``tdetsm tune`` searches around the paper's values (M_bar,
+# K_P and K_D are searched for every member).  All five are compiled in the core.
 CONTROLLERS = {
     "hsia": "Hsia's time-delay control, eq. (31): beta = 0",
     "jin": "Jin's control, eq. (32): gamma = 1",
     "smc": "TDE + sliding mode, eq. (33): gamma = 0",
     "tsm": "proposed TDE + terminal sliding mode, eq. (13)",
     "tsm-lpf": "proposed control with a first-order low-pass filter on the torque, eqs. (35)-(36)",
+}
+LABELS = {
+    "hsia": "Hsia (31)",
+    "jin": "Jin (32)",
+    "smc": "sliding mode (33)",
+    "tsm": "proposed (13)",
+    "tsm-lpf": "proposed + LPF (35)",
+}
+COLOURS = {  # hex sRGB, Okabe-Ito based (style.py)
+    "hsia": "#0072B2",  # blue
+    "jin": "#009E73",  # green
+    "smc": "#56B4E9",  # sky blue
+    "tsm": "#D55E00",  # vermilion: the proposed law
+    "tsm-lpf": "#CC79A7",  # purple
+}
+_BETA = Gain(
+    "beta",
+    "(rad/s^2)/(rad/s)^gamma",
+    "TSM gain beta, >= 0",
+    None,
+    (0.0, False, INF, True),
+    search=("scale", 0.1, 10.0),
+)
+_GAMMA = Gain(
+    "gamma",
+    "1",
+    "TSM power gamma in [0, 1]",
+    None,
+    (0.0, False, 1.0, False),
+    search=("range", 0.1, 0.9),
+)
+_CUTOFF = Gain(
+    "lpf_cutoff",
+    "rad/s",
+    "low-pass cut-off, > 0",
+    None,
+    (0.0, True, INF, True),
+    per_joint=False,
+    search=("scale", 0.25, 4.0),
+)
+FREE = {
+    "hsia": (),
+    "jin": (_BETA,),
+    "smc": (_BETA,),
+    "tsm": (_BETA, _GAMMA),
+    "tsm-lpf": (_BETA, _GAMMA, _CUTOFF),
 }
 
 

@@ -21,26 +21,15 @@ from typing import Any
 import numpy as np
 
 from .baselines import BASELINES
+from .controllers import COLOURS as FAMILY_COLOURS
 from .controllers import CONTROLLERS
+from .controllers import FREE as FAMILY_GAINS
+from .controllers import LABELS as FAMILY_LABELS
 from .errors import ScenarioError
 from .laws import LAWS
-from .laws.spec import INF, Gain, GainError, check
+from .laws.spec import Gain, GainError, check
 
 SHARED_GAINS = ("m_bar", "k_p", "k_d", "beta", "gamma")  # [control]'s, as Gains has them
-LABELS = {  # how tables name each row: the paper's equation, or the law and its family
-    "hsia": "Hsia (31)",
-    "jin": "Jin (32)",
-    "smc": "sliding mode (33)",
-    "tsm": "proposed (13)",
-    "tsm-lpf": "proposed + LPF (35)",
-    "ntsm": "TDE + NTSM",
-    "sta": "TDE + super-twisting",
-    "asmc": "TDE + adaptive SMC",
-    "pid": "PID (baseline)",
-    "adrc": "ADRC (model-free)",
-    "ctc": "computed torque (model-based)",
-    "slotine-li": "Slotine-Li adaptive (model-based)",
-}
 FAMILIES = {"paper": "the paper's family", "tde": "after the paper", "baseline": "baseline"}
 FAMILIES["model-based"] = "model-based baseline"
 
@@ -54,6 +43,22 @@ def _modules() -> dict[str, ModuleType]:
 def names() -> tuple[str, ...]:
     """Every built-in controller name, the paper's family first."""
     return (*CONTROLLERS, *_modules())
+
+
+def label(name: str) -> str:
+    """How tables name a built-in's row."""
+    return FAMILY_LABELS[name] if name in CONTROLLERS else _modules()[name].LABEL
+
+
+def colour(name: str) -> str | None:
+    """A built-in's colour in every figure (None: not a built-in)."""
+    if name in CONTROLLERS:
+        return FAMILY_COLOURS[name]
+    module = _modules().get(name)
+    return None if module is None else module.COLOUR
+
+
+LABELS = {name: label(name) for name in names()}  # every built-in's, for the tables
 
 
 def summary(name: str) -> str:
@@ -83,52 +88,17 @@ def shared_of(name: str) -> tuple[str, ...]:
     return SHARED_GAINS if name in CONTROLLERS else tuple(_modules()[name].SHARED)
 
 
-# the paper's family: what ``tdetsm tune --budget`` searches around the paper's values
-_BETA = Gain(
-    "beta",
-    "(rad/s^2)/(rad/s)^gamma",
-    "TSM gain beta, >= 0",
-    None,
-    (0.0, False, INF, True),
-    search=("scale", 0.1, 10.0),
-)
-_GAMMA = Gain(
-    "gamma",
-    "1",
-    "TSM power gamma in [0, 1]",
-    None,
-    (0.0, False, 1.0, False),
-    search=("range", 0.1, 0.9),
-)
-_CUTOFF = Gain(
-    "lpf_cutoff",
-    "rad/s",
-    "low-pass cut-off, > 0",
-    None,
-    (0.0, True, INF, True),
-    per_joint=False,
-    search=("scale", 0.25, 4.0),
-)
-FAMILY_FREE = {
-    "hsia": (),
-    "jin": (_BETA,),
-    "smc": (_BETA,),
-    "tsm": (_BETA, _GAMMA),
-    "tsm-lpf": (_BETA, _GAMMA, _CUTOFF),
-}
-
-
 def searched_shared(name: str) -> tuple[str, ...]:
     """The [control] gains a law's equations use, which the tuner searches with the law's own
     (lawtune.py): for the paper's family M_bar, K_P, K_D and its free beta, gamma; for a law,
     its module's ``TUNED_SHARED`` where a shared gain only sets the defaults of its own ones
     (ntsm's K_P sets b and k), else its ``SHARED``."""
-    if name in FAMILY_FREE:
+    if name in FAMILY_GAINS:
         return (
             "m_bar",
             "k_p",
             "k_d",
-            *(g.name for g in FAMILY_FREE[name] if g.name in SHARED_GAINS),
+            *(g.name for g in FAMILY_GAINS[name] if g.name in SHARED_GAINS),
         )
     module = _modules()[name]
     return tuple(getattr(module, "TUNED_SHARED", module.SHARED))
@@ -137,8 +107,8 @@ def searched_shared(name: str) -> tuple[str, ...]:
 def free_gains(name: str) -> tuple[Gain, ...]:
     """A built-in's own gains that ``tdetsm tune`` searches (lawtune.py); for the paper's
     family its beta, gamma (and lpf_cutoff)."""
-    if name in FAMILY_FREE:
-        return FAMILY_FREE[name]
+    if name in FAMILY_GAINS:
+        return FAMILY_GAINS[name]
     return tuple(g for g in gains_of(name) if g.search is not None)
 
 
@@ -164,51 +134,32 @@ def _nominal(sc):
     return sc.friction_table if sc.friction_table is not None else sc.friction
 
 
+# What a law may be built with besides n, the period and its gains (its module's NEEDS): plain
+# values of the scenario, never the plant's model object.
+PROVIDED = {
+    "m_bar": lambda sc: sc.gains.m_bar,
+    "k_p": lambda sc: sc.gains.k_p,
+    "k_d": lambda sc: sc.gains.k_d,
+    "tau_max": lambda sc: sc.torque_limit.copy(),  # the actuator's limit, N m
+    "urdf": lambda sc: sc.robot.urdf,  # the file a model-based law loads its own model from
+    "armature": lambda sc: np.array(sc.robot.model.armature, dtype=float),
+    "gravity": lambda sc: float(-sc.robot.model.gravity.linear[2]),
+    "lock": lambda sc: sc.robot.locked,
+    "viscous": lambda sc: _nominal(sc).viscous.copy(),
+    "coulomb": lambda sc: _nominal(sc).coulomb.copy(),
+}
+
+
 def build(name: str, sc) -> Any:
-    """The law's controller for a scenario, from its resolved gains (``Scenario.laws``) and,
-    for pid, the actuator's torque limit, for ctc the URDF file, armature, gravity, locked
-    joints, torque limit and friction levels, for slotine-li the same but the torque limit:
-    plain values, never the plant's model object."""
-    module, gains = _modules()[name], sc.laws[name]
-    n, period = sc.n, sc.gains.period
-    if name == "pid":
-        return module.Law(n, period, tau_max=sc.torque_limit.copy(), **gains)
-    if name == "ctc":
-        return module.CTC(
-            n,
-            period,
-            sc.gains.k_p,
-            sc.gains.k_d,
-            urdf=sc.robot.urdf,
-            armature=np.array(sc.robot.model.armature, dtype=float),
-            gravity=float(-sc.robot.model.gravity.linear[2]),
-            lock=sc.robot.locked,
-            tau_max=sc.torque_limit.copy(),
-            viscous=_nominal(sc).viscous.copy(),
-            coulomb=_nominal(sc).coulomb.copy(),
-            **gains,
-        )
-    if name == "slotine-li":
-        if not np.all(sc.gains.k_d > 0.0):  # checked here, not at load: other laws may run
-            raise ScenarioError(
-                f"{sc.path}: control.k_d: slotine-li needs K_D > 0 on every joint "
-                f"(Lambda = K_P / K_D), got {sc.gains.k_d.tolist()}"
-            )
-        return module.SlotineLi(
-            n,
-            period,
-            sc.gains.m_bar,
-            sc.gains.k_p,
-            sc.gains.k_d,
-            urdf=sc.robot.urdf,
-            armature=np.array(sc.robot.model.armature, dtype=float),
-            gravity=float(-sc.robot.model.gravity.linear[2]),
-            lock=sc.robot.locked,
-            viscous=_nominal(sc).viscous.copy(),
-            coulomb=_nominal(sc).coulomb.copy(),
-            **gains,
-        )
-    return module.Law(n, period, **gains)
+    """The law's controller for a scenario: its module's ``Law`` built from n, the period, its
+    resolved gains (``Scenario.laws``) and the plain values its ``NEEDS`` names (PROVIDED).  A
+    gain the law refuses at this point (slotine-li's K_D > 0) names the scenario's key."""
+    module = _modules()[name]
+    values = {key: PROVIDED[key](sc) for key in getattr(module, "NEEDS", ())}
+    try:
+        return module.Law(sc.n, sc.gains.period, **values, **sc.laws[name])
+    except GainError as exc:
+        raise ScenarioError(f"{sc.path}: control.{exc.key}: {exc.message}") from None
 
 
 __all__ = ["GainError", "build", "family", "gains_of", "is_law", "names", "resolve", "summary"]

@@ -399,14 +399,16 @@ def test_law_sources_import_only_what_a_model_free_law_may():
     local = {"spec", "ntsm", "sta", "asmc", "pid", "adrc"}
     files = sorted(LAW_DIR.glob("*.py"))
     assert {f.stem for f in files} >= local | {"__init__"}
+    finding = {"importlib", "pkgutil", "types"}  # __init__.py finds the law modules (laws_in)
     for f in files:
+        may = allowed | finding if f.name == "__init__.py" else allowed
         for node in ast.walk(ast.parse(f.read_text())):
             if isinstance(node, ast.Import):
                 names = [a.name for a in node.names]
-                assert set(names) <= allowed, (f.name, names)
+                assert set(names) <= may, (f.name, names)
             elif isinstance(node, ast.ImportFrom):
                 if node.level:  # relative: only the laws' own modules
                     mods = {node.module} if node.module else {a.name for a in node.names}
                     assert mods <= local, (f.name, mods)
                 else:
-                    assert node.module in allowed, (f.name, node.module)
+                    assert node.module in may, (f.name, node.module)

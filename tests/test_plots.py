@@ -276,7 +276,7 @@ def test_each_controller_keeps_its_colour_across_figures(tmp_path):
     from matplotlib.colors import to_hex
 
     from tdetsm_cli.engines import run_controllers
-    from tdetsm_cli.style import CONTROLLER_COLOURS
+    from tdetsm_cli.registry import colour
 
     over = {"run.duration": 0.5}
     (a, _), (b, _) = (saved(tmp_path, "sim-one", c, over, c) for c in ("hsia", "tsm"))
@@ -289,13 +289,11 @@ def test_each_controller_keeps_its_colour_across_figures(tmp_path):
     outcomes = run_controllers(load_scenario("sim-one", over), ["hsia", "tsm"])
     compared = plots.comparison(load_scenario("sim-one", over), outcomes)
     for name in ("hsia", "tsm"):
-        assert (
-            colour_of(runs, name) == colour_of(compared, name) == CONTROLLER_COLOURS[name].lower()
-        )
+        assert colour_of(runs, name) == colour_of(compared, name) == colour(name).lower()
     (c, _) = saved(tmp_path, "sim-one", "tsm", {"run.duration": 0.5, "control.gamma": 0.3}, "g3")
     twice = plots.error(plots._runs([b, c]))
     lines = twice.axes[0].get_lines()[:2]
-    assert {to_hex(ln.get_color()) for ln in lines} == {CONTROLLER_COLOURS["tsm"].lower()}
+    assert {to_hex(ln.get_color()) for ln in lines} == {colour("tsm").lower()}
     assert len({ln.get_linestyle() for ln in lines}) == 2
 
 
@@ -305,9 +303,9 @@ def test_a_sweep_and_a_payload_row_draw_the_controller_in_its_own_colour(tmp_pat
     from matplotlib.colors import to_hex
 
     from tdetsm_cli import studies
-    from tdetsm_cli.style import CONTROLLER_COLOURS
+    from tdetsm_cli.registry import colour
 
-    tsm = CONTROLLER_COLOURS["tsm"].lower()
+    tsm = colour("tsm").lower()
     sc, outcomes = studies.compare_outcomes(
         "puma", {"run.duration": 0.3}, {}, controllers=["tsm"], payload=1.0
     )

@@ -271,7 +271,7 @@ def test_k_d_zero_is_refused_when_built_not_when_the_scenario_loads(tmp_path):
     sc = load_scenario("sim-two", {"control.k_d": 0.0})
     with pytest.raises(ScenarioError, match=r"control\.k_d: slotine-li needs K_D > 0"):
         registry.build("slotine-li", sc)
-    with pytest.raises(ValueError, match=r"slotine-li: needs control\.k_d > 0"):
+    with pytest.raises(ValueError, match=r"k_d: slotine-li needs K_D > 0"):  # a GainError
         _law(sc)
     (tmp_path / "s.toml").write_text('extends = "sim-two"\n[control]\nk_d = 0.0\n')
     out = tdetsm("run", "s.toml", "-c", "slotine-li", "--duration", "0.01", cwd=tmp_path)

@@ -7,15 +7,16 @@ the URDF file (Pinocchio), with a stated model error, and never receives the pla
 are kept in this package, apart from the model-free family, so that the boundary test stays
 strict for every other law.
 
-``BASELINES`` maps each baseline's name to its module (``NAME``, ``SUMMARY``, ``FAMILY`` and
-its controller class), in the order ctc (computed torque, ``ctc.CTC``), slotine-li (Slotine
-and Li's adaptive law, ``slotine_li.SlotineLi``).
+Each module declares what a law module of laws/ does (laws/__init__.py), its controller class
+as ``Law``. ``BASELINES`` maps each baseline's name to its module, in RANK order: ctc
+(computed torque, ``ctc.CTC``), slotine-li (Slotine and Li's adaptive law,
+``slotine_li.SlotineLi``).
 """
 
 from __future__ import annotations
 
-from . import ctc, slotine_li
+from ..laws import laws_in
 
-BASELINES = {m.NAME: m for m in (ctc, slotine_li)}
+BASELINES = laws_in(__name__, __path__)
 
-__all__ = ["BASELINES", "ctc", "slotine_li"]
+__all__ = ["BASELINES"]

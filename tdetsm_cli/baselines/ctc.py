@@ -101,6 +101,11 @@ from ..laws.spec import INF, Gain, defaults
 # reads SUMMARY without loading the dynamics.
 
 NAME = "ctc"
+LABEL = "computed torque (model-based)"  # how tables name its row
+COLOUR = "#000000"  # black: the model-based baseline, in every figure (style.py)
+RANK = 60  # its place among the laws in tables, the league and `tdetsm list`
+# the plain values of the scenario it is built with besides its gains (registry.PROVIDED)
+NEEDS = ("k_p", "k_d", "urdf", "armature", "gravity", "lock", "tau_max", "viscous", "coulomb")
 SHARED = ("k_p", "k_d")  # [control]'s gains it uses
 SUMMARY = (
     "computed torque on a nominal model (link inertias x model_error), optional integral "
@@ -387,3 +392,6 @@ class CTC:
         self.injection = injection
         self.n_hat = h
         return tau  # (CT)
+
+
+Law = CTC  # the module's controller class (laws/__init__.py's protocol)

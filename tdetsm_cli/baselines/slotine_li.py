@@ -167,12 +167,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..laws.spec import INF, Gain, defaults
+from ..laws.spec import INF, Gain, GainError, defaults
 from .ctc import FRICTION_WIDTH_DEFAULT, nominal_model
 
 # Pinocchio is imported where the model is built, not with the module (`tdetsm list`).
 
 NAME = "slotine-li"
+LABEL = "Slotine-Li adaptive (model-based)"  # how tables name its row
+COLOUR = "#332288"  # indigo: the model-based adaptive baseline, in every figure (style.py)
+RANK = 70  # its place among the laws in tables, the league and `tdetsm list`
+# the plain values of the scenario it is built with besides its gains (registry.PROVIDED)
+NEEDS = ("m_bar", "k_p", "k_d", "urdf", "armature", "gravity", "lock", "viscous", "coulomb")
 SUMMARY = (
     "Slotine-Li adaptive passivity-based control on the URDF's regressor "
     "(initial parameters x model_error), model-based"
@@ -338,11 +343,15 @@ class SlotineLi:
         m_bar, k_p, k_d = (
             _vector(k, x, n) for k, x in (("m_bar", m_bar), ("k_p", k_p), ("k_d", k_d))
         )
-        if not (np.all(k_d > 0.0) and np.all(k_p >= 0.0) and np.all(m_bar > 0.0)):
+        if not np.all(k_d > 0.0):  # a shared gain: the scenario names it (registry.build)
+            raise GainError(
+                "k_d",
+                f"slotine-li needs K_D > 0 on every joint (Lambda = K_P / K_D), got {k_d.tolist()}",
+            )
+        if not (np.all(k_p >= 0.0) and np.all(m_bar > 0.0)):
             raise ValueError(
-                "slotine-li: needs control.k_d > 0 (Lambda = K_P / K_D), control.k_p >= 0 and "
-                f"control.m_bar > 0, got k_d {k_d.tolist()}, k_p {k_p.tolist()}, "
-                f"m_bar {m_bar.tolist()}"
+                "slotine-li: needs control.k_p >= 0 and control.m_bar > 0, got "
+                f"k_p {k_p.tolist()}, m_bar {m_bar.tolist()}"
             )
         self.lam = k_p / k_d  # Lambda, 1/s
         self.K = m_bar * k_d  # N m s/rad
@@ -467,3 +476,6 @@ class SlotineLi:
         correction = self.K * s
         self.s, self.correction, self.n_hat = s, correction, model
         return model + correction  # [SL2]
+
+
+Law = SlotineLi  # the module's controller class (laws/__init__.py's protocol)

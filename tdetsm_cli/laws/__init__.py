@@ -44,11 +44,41 @@ sample the arm is at rest at y_0 (y_{t-L} = y_{t-2L} = y_0) and tau_{t-L} = tau0
 is diagonal, computed joint by joint on Python floats.  sig(x)^a = |x|^a sgn(x) with
 sgn(0) = 0, so sig(0)^a = 0 for every a >= 0, and nothing is divided.
 
-``LAWS`` maps each NAME to its module, in the order ntsm, sta, asmc, pid, adrc.
+A module declares, besides, how the faces show it and where it ranks:
+
+    LABEL: str          how tables name its row ("TDE + NTSM")
+    COLOUR: str         its colour in every figure, the report page and the replay (#RRGGBB)
+    RANK: int           its place among the laws (tables, the league, ``tdetsm list``); a module
+                        without one comes after those with one, by name
+    NEEDS: tuple[str, ...]  (optional)
+                        plain values of the scenario its ``Law`` takes besides its gains, by
+                        name (registry.PROVIDED: "tau_max", for a model-based law "urdf" ...)
+
+Nothing else names a law: registry.py, style.py, the tuner, the league, the docs and
+``tdetsm list`` read these declarations, so a new module dropped here is found by all of them
+(``laws_in``).
+
+``LAWS`` maps each NAME to its module, in RANK order (ntsm, sta, asmc, pid, adrc).
 """
 
 from __future__ import annotations
 
-from . import adrc, asmc, ntsm, pid, sta
+import importlib
+import math
+import pkgutil
+from types import ModuleType
 
-LAWS = {m.NAME: m for m in (ntsm, sta, asmc, pid, adrc)}
+
+def laws_in(package: str, path) -> dict[str, ModuleType]:
+    """The law modules of a package (each module of ``path`` that declares a NAME), by NAME,
+    in RANK order."""
+    found = []
+    for info in pkgutil.iter_modules(path):
+        module = importlib.import_module(f"{package}.{info.name}")
+        if isinstance(getattr(module, "NAME", None), str):
+            found.append(module)
+    found.sort(key=lambda m: (getattr(m, "RANK", math.inf), m.NAME))
+    return {m.NAME: m for m in found}
+
+
+LAWS = laws_in(__name__, __path__)

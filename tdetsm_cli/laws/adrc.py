@@ -112,6 +112,9 @@ import numpy as np
 from .spec import INF, Gain, defaults
 
 NAME = "adrc"
+LABEL = "ADRC (model-free)"  # how tables name its row
+COLOUR = "#882255"  # wine: a baseline, in every figure (style.py)
+RANK = 50  # its place among the laws in tables, the league and `tdetsm list`
 SUMMARY = "linear ADRC: discrete extended state observer + PD, per joint (Han 2009; Gao 2003)"
 FAMILY = "baseline"
 SHARED = ("m_bar", "k_p", "k_d")

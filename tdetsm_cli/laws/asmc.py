@@ -53,6 +53,9 @@ import numpy as np
 from .spec import INF, Gain, GainError, defaults
 
 NAME = "asmc"
+LABEL = "TDE + adaptive SMC"  # how tables name its row
+COLOUR = "#F0E442"  # yellow, in every figure (style.py)
+RANK = 30  # its place among the laws in tables, the league and `tdetsm list`
 SUMMARY = "TDE + sliding mode with an adaptive switching gain (Plestan et al. 2010; Baek 2016)"
 FAMILY = "tde"
 SHARED = ("m_bar", "k_p", "k_d", "beta", "gamma")

@@ -53,6 +53,9 @@ import numpy as np
 from .spec import INF, Gain, GainError, defaults
 
 NAME = "ntsm"
+LABEL = "TDE + NTSM"  # how tables name its row
+COLOUR = "#E69F00"  # orange, in every figure (style.py)
+RANK = 10  # its place among the laws in tables, the league and `tdetsm list`
 SUMMARY = "TDE + nonsingular terminal sliding mode (Feng et al. 2002; Jin et al. 2009)"
 FAMILY = "tde"
 SHARED = ("m_bar", "k_p")

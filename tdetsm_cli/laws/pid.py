@@ -48,6 +48,11 @@ import numpy as np
 from .spec import INF, Gain, defaults
 
 NAME = "pid"
+LABEL = "PID (baseline)"  # how tables name its row
+COLOUR = "#7F7F7F"  # grey: a baseline, in every figure (style.py)
+RANK = 40  # its place among the laws in tables, the league and `tdetsm list`
+# the plain values of the scenario it is built with besides its gains (registry.PROVIDED)
+NEEDS = ("tau_max",)
 SUMMARY = "independent-joint PID with clamping anti-windup (a baseline outside the TDE family)"
 FAMILY = "baseline"
 SHARED = ("m_bar", "k_p", "k_d")

@@ -50,6 +50,9 @@ import numpy as np
 from .spec import INF, Gain, defaults
 
 NAME = "sta"
+LABEL = "TDE + super-twisting"  # how tables name its row
+COLOUR = "#8C564B"  # brown, in every figure (style.py)
+RANK = 20  # its place among the laws in tables, the league and `tdetsm list`
 SUMMARY = "TDE + super-twisting sliding mode (Levant 1993; Moreno and Osorio 2012)"
 FAMILY = "tde"
 SHARED = ("m_bar", "k_p")
