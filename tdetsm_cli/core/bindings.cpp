@@ -230,43 +230,37 @@ nb::object caught(nb::python_error& e) {
   return nb::borrow(e.value());
 }
 
-nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des, nb::list qdd_des,
-               nb::object y, nb::object tau_prev, bool profile) {
-  using clock = std::chrono::steady_clock;
-  const long n = l.n;
-  const long K = l.K;
-  if ((long)nb::len(q_des) != K || (long)nb::len(qd_des) != K || (long)nb::len(qdd_des) != K)
-    throw nb::value_error(
-        ("Loop.drive: q_des, qd_des, qdd_des: expected " + std::to_string(K) + " rows each")
-            .c_str());
-  nb::module_ np = nb::module_::import_("numpy");
-  nb::object empty = np.attr("empty"), asarray = np.attr("asarray"), size = nb::int_(n);
-  nb::object iscomplexobj = np.attr("iscomplexobj");
-  nb::object float64 = np.attr("float64"), ndarray_type = np.attr("ndarray");
-  PyTypeObject* ndarray = (PyTypeObject*)ndarray_type.ptr();
-  nb::object step = ctrl.attr("step");
-  // the logged terms' names: plugins.TERMS, defined there once
+// A Python object of the plug-in protocol as a controller of run_periods (core.hpp): its step
+// called with fresh arrays every period (the first y and tau_prev are the driver's), the torque
+// it returns read as np.asarray(torque, float64) of shape (n,) would be, its terms (plugins.TERMS)
+// gathered flat after each period, a term it lacks at any period not logged.
+struct PyController {
+  struct Plant {
+    nb::gil_scoped_release release;  // the plant steps without the GIL
+  };
+  long n = 0;
+  nb::object step_fn, y, tau_prev, ctrl;
+  nb::list q_des, qd_des, qdd_des;
+  bool profile = false;
+  nb::object empty, asarray, size, iscomplexobj, float64, ndarray_type;
+  PyTypeObject* ndarray = nullptr;
   std::vector<std::string> names;
-  for (nb::handle name : nb::module_::import_("tdetsm_cli.plugins").attr("TERMS"))
-    names.push_back(nb::cast<std::string>(name));
-  const size_t T = names.size();
-  std::vector<std::vector<double>> terms(T);
-  std::vector<char> logged(T, 1);
-  for (auto& v : terms) v.reserve(size_t(K - l.k) * n);
+  std::vector<std::vector<double>> terms;
+  std::vector<char> logged;
   nb::object failure = nb::none();
-  double seconds = 0.0, cmd[MAXJ], tau[MAXJ], ybuf[MAXJ], values[MAXJ];
-  const long k0 = l.k;
-  while (true) {
+  double seconds = 0.0;
+
+  bool step(int k, const double*, const double*, const double*, const double*, double* cmd) {
+    using clock = std::chrono::steady_clock;
     if (PyErr_CheckSignals() != 0) throw nb::python_error();
-    const long k = l.k;
     auto c0 = profile ? clock::now() : clock::time_point();
     PyObject* args[5] = {y.ptr(), PyList_GET_ITEM(q_des.ptr(), k), PyList_GET_ITEM(qd_des.ptr(), k),
                          PyList_GET_ITEM(qdd_des.ptr(), k), tau_prev.ptr()};
-    PyObject* got = PyObject_Vectorcall(step.ptr(), args, 5, nullptr);
+    PyObject* got = PyObject_Vectorcall(step_fn.ptr(), args, 5, nullptr);
     if (!got) {
       nb::python_error e;
       failure = nb::make_tuple("raised", caught(e));
-      break;
+      return false;
     }
     nb::object torque = nb::steal(got);
     if (read_vector(got, ndarray, n, cmd) != 1) {  // else as np.asarray(torque, float64) has it
@@ -274,27 +268,25 @@ nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des
       try {
         if (nb::cast<bool>(iscomplexobj(torque))) {  // float64 would drop the imaginary parts
           failure = nb::make_tuple("type", "complex");
-          break;
+          return false;
         }
         converted = asarray(torque, "dtype"_a = float64);
       } catch (nb::python_error& e) {
         caught(e);
         failure = nb::make_tuple("type", nb::handle((PyObject*)Py_TYPE(got)).attr("__name__"));
-        break;
+        return false;
       }
       if (read_vector(converted.ptr(), ndarray, n, cmd) != 1) {
         failure = nb::make_tuple("shape", converted.attr("shape"));
-        break;
+        return false;
       }
     }
     if (profile) seconds += std::chrono::duration<double>(clock::now() - c0).count();
-    bool ok;
-    {
-      nb::gil_scoped_release release;
-      ok = l.actuate(cmd, tau);
-    }
-    if (!ok) break;
-    for (size_t j = 0; j < T; ++j) {
+    return true;
+  }
+  void after(int, const double* applied) {
+    double values[MAXJ];
+    for (size_t j = 0; j < names.size(); ++j) {
       if (!logged[j]) continue;
       PyObject* v = PyObject_GetAttrString(ctrl.ptr(), names[j].c_str());
       if (!v) PyErr_Clear();
@@ -302,19 +294,53 @@ nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des
       Py_XDECREF(v);
       if (logged[j]) terms[j].insert(terms[j].end(), values, values + n);
     }
-    tau_prev = fresh(empty, size, tau, n);
-    if (!l.sense(ybuf)) break;
-    y = fresh(empty, size, ybuf, n);
+    tau_prev = fresh(empty, size, applied, n);
   }
+  void sensed(const double* next) { y = fresh(empty, size, next, n); }
+};
+
+nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des, nb::list qdd_des,
+               nb::object y, nb::object tau_prev, bool profile) {
+  const long n = l.n;
+  const long K = l.K;
+  if ((long)nb::len(q_des) != K || (long)nb::len(qd_des) != K || (long)nb::len(qdd_des) != K)
+    throw nb::value_error(
+        ("Loop.drive: q_des, qd_des, qdd_des: expected " + std::to_string(K) + " rows each")
+            .c_str());
+  nb::module_ np = nb::module_::import_("numpy");
+  PyController c;
+  c.n = n;
+  c.step_fn = ctrl.attr("step");
+  c.y = y;
+  c.tau_prev = tau_prev;
+  c.ctrl = ctrl;
+  c.q_des = q_des;
+  c.qd_des = qd_des;
+  c.qdd_des = qdd_des;
+  c.profile = profile;
+  c.empty = np.attr("empty");
+  c.asarray = np.attr("asarray");
+  c.size = nb::int_(n);
+  c.iscomplexobj = np.attr("iscomplexobj");
+  c.float64 = np.attr("float64");
+  c.ndarray_type = np.attr("ndarray");
+  c.ndarray = (PyTypeObject*)c.ndarray_type.ptr();
+  // the logged terms' names: plugins.TERMS, defined there once
+  for (nb::handle name : nb::module_::import_("tdetsm_cli.plugins").attr("TERMS"))
+    c.names.push_back(nb::cast<std::string>(name));
+  c.terms.resize(c.names.size());
+  c.logged.assign(c.names.size(), 1);
+  for (auto& v : c.terms) v.reserve(size_t(K - l.k) * n);
+  double ybuf[MAXJ];
+  const long periods = tdetsm::run_periods(l, c, ybuf);
   nb::dict d, logs;
-  const long periods = l.k - k0;
-  for (size_t j = 0; j < T; ++j)
-    if (logged[j] && (long)terms[j].size() == periods * n)
-      logs[names[j].c_str()] = out<double>(terms[j].data(), periods, n);
+  for (size_t j = 0; j < c.names.size(); ++j)
+    if (c.logged[j] && (long)c.terms[j].size() == periods * n)
+      logs[c.names[j].c_str()] = out<double>(c.terms[j].data(), periods, n);
   d["periods"] = periods;
   d["terms"] = logs;
-  d["seconds"] = seconds;
-  d["failure"] = failure;
+  d["seconds"] = c.seconds;
+  d["failure"] = c.failure;
   return d;
 }
 

@@ -186,6 +186,39 @@ class ClosedLoop {
   double time_controller = 0.0;
 };
 
+// The loop of simulation.py's docstring, written once for every controller: from the
+// measurement y_k already sensed, the controller's torque command, the plant's period through
+// the actuator, the controller's terms, the next measurement; until the run ends or stops.
+// A controller C of this loop has
+//   bool step(int k, const double* y, const double* q_d, const double* qd_d,
+//             const double* qdd_d, double* cmd)   the command of period k; false: it failed
+//   void after(int k, const double* applied)       period k's applied torque; log its terms
+//   void sensed(const double* y)                   the next measurement
+// and C::Plant, a guard held while the plant steps (a Python controller's: the GIL released).
+// ClosedLoop runs the compiled TDEController through it; bindings.cpp's Loop.drive a Python
+// object.  Returns the periods run.
+template <class C>
+int run_periods(Loop& loop, C& c, double* y) {
+  const int n = loop.n, k0 = loop.k;
+  double cmd[MAXJ], applied[MAXJ];
+  while (true) {
+    const int k = loop.k, off = k * n;
+    if (!c.step(k, y, loop.spec.q_des.data() + off, loop.spec.qd_des.data() + off,
+                loop.spec.qdd_des.data() + off, cmd))
+      break;
+    bool ok;
+    {
+      typename C::Plant guard;
+      ok = loop.actuate(cmd, applied);
+    }
+    if (!ok) break;
+    c.after(k, applied);
+    if (!loop.sense(y)) break;
+    c.sensed(y);
+  }
+  return loop.k - k0;
+}
+
 // Run `runs` to their ends on `threads` threads; each thread takes the next run not started.
 // Each run's arithmetic is its own: the numbers do not depend on the grouping or the threads.
 void run_batch(const std::vector<ClosedLoop*>& runs, int threads);

@@ -1024,29 +1024,47 @@ ClosedLoop::ClosedLoop(Loop& l, TDEController& c) : loop(l), ctrl(c) {
   for (auto* a : {&n_hat, &injection, &correction, &s}) a->assign(size_t(l.K) * l.n, 0.0);
 }
 
-// the driver of simulation.py (drive), with the compiled controller
-void ClosedLoop::run() {
-  using clock = std::chrono::steady_clock;
-  const int n = loop.n;
-  const bool prof = loop.spec.profile;
-  double y[MAXJ], cmd[MAXJ], applied[MAXJ];
-  const double* prev = nullptr;
-  while (loop.sense(y)) {
-    const int k = loop.k, off = k * n;
-    if (k == 0) ctrl.reset(y);
+namespace {
+
+// The compiled TDEController as a controller of run_periods, logging its terms into the
+// ClosedLoop's arrays (K x n)
+struct Compiled {
+  struct Plant {};  // nothing to let go of while the plant steps
+  ClosedLoop& c;
+  const double* prev = nullptr;  // tau_{t-L} as applied; none before the first period
+  double last[MAXJ];
+
+  bool step(int, const double* y, const double* q_d, const double* qd_d, const double* qdd_d,
+            double* cmd) {
+    using clock = std::chrono::steady_clock;
+    const bool prof = c.loop.spec.profile;
     auto c0 = prof ? clock::now() : clock::time_point();
-    ctrl.step(y, loop.spec.q_des.data() + off, loop.spec.qd_des.data() + off,
-              loop.spec.qdd_des.data() + off, prev, cmd);
-    if (prof) time_controller += std::chrono::duration<double>(clock::now() - c0).count();
-    if (!loop.actuate(cmd, applied)) break;
-    for (int i = 0; i < n; ++i) {
-      n_hat[off + i] = ctrl.n_hat[i];
-      injection[off + i] = ctrl.injection[i];
-      correction[off + i] = ctrl.correction[i];
-      s[off + i] = ctrl.s[i];
-    }
-    prev = loop.tau.data() + off;
+    c.ctrl.step(y, q_d, qd_d, qdd_d, prev, cmd);
+    if (prof) c.time_controller += std::chrono::duration<double>(clock::now() - c0).count();
+    return true;
   }
+  void after(int k, const double* applied) {
+    const int n = c.loop.n, off = k * n;
+    for (int i = 0; i < n; ++i) {
+      c.n_hat[off + i] = c.ctrl.n_hat[i];
+      c.injection[off + i] = c.ctrl.injection[i];
+      c.correction[off + i] = c.ctrl.correction[i];
+      c.s[off + i] = c.ctrl.s[i];
+      last[i] = applied[i];
+    }
+    prev = last;
+  }
+  void sensed(const double*) {}
+};
+
+}  // namespace
+
+void ClosedLoop::run() {
+  double y[MAXJ];
+  if (!loop.sense(y)) return;
+  ctrl.reset(y);
+  Compiled compiled{*this};
+  run_periods(loop, compiled, y);
 }
 
 void run_batch(const std::vector<ClosedLoop*>& runs, int threads) {
