@@ -17,9 +17,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from tdetsm_cli import executors
-from tdetsm_cli.batchfile import load_batch
-from tdetsm_cli.store import Results
+from tdetsm_cli.loop import executors
+from tdetsm_cli.results.batchfile import load_batch
+from tdetsm_cli.results.store import Results
 
 STUDY = """
 [batch]

@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from tdetsm_cli import load_scenario
-from tdetsm_cli.studies import ENSEMBLE, ensemble_rms
+from tdetsm_cli.studies.studies import ENSEMBLE, ensemble_rms
 
 SCENARIOS = ["sim-one", "sim-two", "scara-circle", "scara-chaotic", "puma", "scara-flex"]
 # controllers left out of a scenario's check, and why (measured; the test holds the rest)

@@ -16,8 +16,10 @@ import json
 import time
 from pathlib import Path
 
-from tdetsm_cli import lawtune, league, load_scenario, registry
-from tdetsm_cli.engines import simulate_batch
+from tdetsm_cli import load_scenario
+from tdetsm_cli.control import registry
+from tdetsm_cli.loop.engines import simulate_batch
+from tdetsm_cli.studies import lawtune, league
 
 PLUGIN = str(Path(__file__).resolve().parents[1] / "docs/examples/boundary_layer.py")
 

@@ -53,7 +53,7 @@ def wall_time(argv: list[str], env: dict) -> float:
 def heavy_imports(argv: list[str], env: dict) -> list[str]:
     """The HEAVY modules in sys.modules after `tdetsm ARGV`, run in a fresh interpreter."""
     code = (
-        "import json, sys\nfrom tdetsm_cli.cli import main\n"
+        "import json, sys\nfrom tdetsm_cli.faces.cli import main\n"
         f"try:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
         f"print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))"
     )

@@ -12,8 +12,8 @@ import sys
 import time
 
 from tdetsm_cli.errors import UserInputError
-from tdetsm_cli.robots import known_robots
-from tdetsm_cli.tune import tune
+from tdetsm_cli.model.robots import known_robots
+from tdetsm_cli.studies.tune import tune
 
 
 def main(argv=None) -> int:

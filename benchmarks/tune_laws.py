@@ -23,9 +23,9 @@ import sys
 import time
 from pathlib import Path
 
-from tdetsm_cli import registry
-from tdetsm_cli.lawtune import METHODS, toml_block, tune_law
-from tdetsm_cli.scenarios import load_scenario
+from tdetsm_cli.control import registry
+from tdetsm_cli.scenario.scenarios import load_scenario
+from tdetsm_cli.studies.lawtune import METHODS, toml_block, tune_law
 
 SCENARIOS = ("sim-one", "sim-two", "scara-circle", "scara-chaotic", "puma")
 BUDGET = 64

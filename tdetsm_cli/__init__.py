@@ -12,19 +12,19 @@ from .errors import RobotError, ScenarioError, SimulationDiverged, TdetsmError, 
 # The rest is imported on first use (``tdetsm_cli.simulate``, ``from tdetsm_cli import ...``):
 # the package itself loads neither numpy nor Pinocchio, and the CLI starts fast.
 _LAZY = {
-    "CONTROLLERS": "controllers",
-    "Gains": "controllers",
-    "TDEController": "controllers",
-    "Robot": "robots",
-    "known_robots": "robots",
-    "load_robot": "robots",
-    "Scenario": "scenarios",
-    "list_scenarios": "scenarios",
-    "load_scenario": "scenarios",
-    "SimulationResult": "simulation",
-    "run_controllers": "engines",
-    "simulate": "engines",
-    "simulate_batch": "engines",
+    "CONTROLLERS": "control.controllers",
+    "Gains": "control.controllers",
+    "TDEController": "control.controllers",
+    "Robot": "model.robots",
+    "known_robots": "model.robots",
+    "load_robot": "model.robots",
+    "Scenario": "scenario.scenarios",
+    "list_scenarios": "scenario.scenarios",
+    "load_scenario": "scenario.scenarios",
+    "SimulationResult": "loop.simulation",
+    "run_controllers": "loop.engines",
+    "simulate": "loop.engines",
+    "simulate_batch": "loop.engines",
 }
 
 __all__ = [

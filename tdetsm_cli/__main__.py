@@ -1,5 +1,5 @@
 """``python -m tdetsm_cli`` is the ``tdetsm`` command."""
 
-from .cli import main
+from .faces.cli import main
 
 main()

@@ -3,7 +3,7 @@
 import pytest
 
 from tdetsm_cli import load_scenario
-from tdetsm_cli.engines import run_controllers
+from tdetsm_cli.loop.engines import run_controllers
 
 PAPER_SCENARIOS = ("sim-one", "sim-two", "scara-circle", "scara-chaotic", "puma")
 

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from tdetsm_cli.actuator import Actuator
-from tdetsm_cli.engines import simulate
 from tdetsm_cli.errors import ScenarioError
-from tdetsm_cli.scenarios import load_scenario
+from tdetsm_cli.loop.engines import simulate
+from tdetsm_cli.model.actuator import Actuator
+from tdetsm_cli.scenario.scenarios import load_scenario
 
 PERIOD = 1e-3
 TAU_C = 2.0  # N m, the step

@@ -1,4 +1,4 @@
-"""adrc (tdetsm_cli/laws/adrc.py): the discrete ESO's poles, convergence on a double
+"""adrc (tdetsm_cli/control/laws/adrc.py): the discrete ESO's poles, convergence on a double
 integrator simulated exactly, the deadbeat limit in closed form [A9], and tracking on puma.
 
 Tolerances are stated where a result is not exact.
@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from test_laws import run, sequence, shared_gains
 
-from tdetsm_cli.controllers import Gains, TDEController
-from tdetsm_cli.engines import simulate
-from tdetsm_cli.laws import adrc, spec
-from tdetsm_cli.scenarios import load_scenario
+from tdetsm_cli.control.controllers import Gains, TDEController
+from tdetsm_cli.control.laws import adrc, spec
+from tdetsm_cli.loop.engines import simulate
+from tdetsm_cli.scenario.scenarios import load_scenario
 
 L = 1e-3
 K_P, K_D = 100.0, 20.0

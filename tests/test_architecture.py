@@ -12,12 +12,12 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "tdetsm_cli"
 INTEGRATORS = {  # the modules that step a plant or a loop
-    "tdetsm_cli.plant",
-    "tdetsm_cli.eventplant",
-    "tdetsm_cli.drivetrain",
-    "tdetsm_cli.simulation",
-    "tdetsm_cli.engines",
-    "tdetsm_cli.compiled",
+    "tdetsm_cli.plant.plant",
+    "tdetsm_cli.plant.eventplant",
+    "tdetsm_cli.plant.drivetrain",
+    "tdetsm_cli.loop.simulation",
+    "tdetsm_cli.loop.engines",
+    "tdetsm_cli.plant.compiled",
 }
 
 
@@ -99,7 +99,7 @@ def test_the_graph_finds_a_cycle_where_there_is_one():
 
 def test_no_module_imports_itself_back_lazy_imports_included():
     graph = import_graph()
-    assert len(graph) > 40 and graph["tdetsm_cli.engines"]  # the walk found the package
+    assert len(graph) > 40 and graph["tdetsm_cli.loop.engines"]  # the walk found the package
     assert cycles(graph) == []
 
 
@@ -117,5 +117,5 @@ def test_reading_a_scenario_imports_no_integrator():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
     )
     loaded = set(json.loads(out.stdout))
-    assert "tdetsm_cli.scenarios" in loaded and "tdetsm_cli.plantstep" in loaded
+    assert "tdetsm_cli.scenario.scenarios" in loaded and "tdetsm_cli.plant.plantstep" in loaded
     assert loaded & INTEGRATORS == set()

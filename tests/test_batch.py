@@ -3,7 +3,7 @@
 import numpy as np
 
 from tdetsm_cli import SimulationDiverged, load_scenario, simulate
-from tdetsm_cli.engines import simulate_batch
+from tdetsm_cli.loop.engines import simulate_batch
 
 FIELDS = (
     "q",

@@ -13,9 +13,9 @@ import pytest
 from test_cli import ENV, tdetsm
 from textedit import replaced
 
-from tdetsm_cli.batchfile import load_batch
 from tdetsm_cli.errors import UserInputError
-from tdetsm_cli.summary import summarize
+from tdetsm_cli.results.batchfile import load_batch
+from tdetsm_cli.results.summary import summarize
 
 ISSUE_EXAMPLE = """
 [batch]
@@ -356,7 +356,7 @@ def test_a_full_disk_during_a_batch_names_results_csv_and_a_rerun_resumes(tmp_pa
     import errno
     import os
 
-    import tdetsm_cli.store as store
+    import tdetsm_cli.results.store as store
 
     path = write(tmp_path, SMALL)
     res = tmp_path / "res"

@@ -18,8 +18,8 @@ from click.testing import CliRunner
 from textedit import replaced
 
 import tdetsm_cli
-from tdetsm_cli.cli import cli, main
-from tdetsm_cli.scenarios import scenario_names
+from tdetsm_cli.faces.cli import cli, main
+from tdetsm_cli.scenario.scenarios import scenario_names
 
 ENV = {**os.environ, "NO_COLOR": "1", "COLUMNS": "120"}
 RUNNER_ENV = {"NO_COLOR": "1", "COLUMNS": "120"}
@@ -223,7 +223,7 @@ def test_robots_lists_the_four_urdfs_and_example_robot_data_arms(tmp_path):
 def test_installed_package_carries_urdfs_and_scenarios(tmp_path):
     """Run from a folder outside the repository, the package finds its own data files."""
     code = (
-        "import tdetsm_cli, tdetsm_cli.paths as p, pathlib; "
+        "import tdetsm_cli, tdetsm_cli.scenario.paths as p, pathlib; "
         "pkg = pathlib.Path(tdetsm_cli.__file__).parent; "
         "print(*(p.data_dir(k).is_relative_to(pkg) for k in ('urdf', 'scenarios', 'examples')))"
     )
@@ -350,7 +350,7 @@ def imported_after(argv, cwd, env=None):
         "except SystemExit as exc:\n    assert not exc.code, exc.code\n"
     )
     code = (
-        f"import json, sys\nfrom tdetsm_cli.cli import main\n{run}"
+        f"import json, sys\nfrom tdetsm_cli.faces.cli import main\n{run}"
         f"print(json.dumps([m for m in {HEAVY!r} if m in sys.modules]))"
     )
     out = subprocess.run(
@@ -562,7 +562,7 @@ def test_a_full_disk_while_saving_a_run_names_run_npz_and_leaves_no_temporary(
 ):
     import errno
 
-    import tdetsm_cli.saved as saved
+    import tdetsm_cli.results.saved as saved
 
     def full(path, **arrays):
         Path(path).write_bytes(b"PK partial")

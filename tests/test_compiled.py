@@ -16,10 +16,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tdetsm_cli import compiled, load_scenario, simulate
-from tdetsm_cli.controllers import CONTROLLERS, TDEController, gains_for
+from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli.control.controllers import CONTROLLERS, TDEController, gains_for
+from tdetsm_cli.plant import compiled
 
-CORE = Path(compiled.__file__).parent / "core"
+CORE = Path(compiled.__file__).parent.parent / "core"  # tdetsm_cli/core, compiled.py in plant/
 
 FORCED_PYTHON = os.environ.get("TDETSM_ENGINE", "").lower() == "python"
 pytestmark = pytest.mark.skipif(FORCED_PYTHON, reason="TDETSM_ENGINE=python")
@@ -125,7 +126,7 @@ def test_compiled_friction_solve_is_the_python_solve(fixed, smooth):
     `smooth` the share of joints without dry friction, which have no mode."""
     from test_friction import random_case
 
-    from tdetsm_cli.friction import FrictionSolver
+    from tdetsm_cli.model.friction import FrictionSolver
 
     gen = np.random.default_rng((5 if fixed else 6) + int(10 * smooth))
     for case in range(300):
@@ -169,7 +170,7 @@ def test_the_cores_table_lays_out_every_field_of_every_disturbance_term():
     slot, so a field added to a class without the core is caught here."""
     import dataclasses
 
-    from tdetsm_cli import disturbance
+    from tdetsm_cli.model import disturbance
 
     classes = {c.__name__: c for c in (disturbance.Spring, disturbance.Sine, disturbance.Constant)}
     assert set(compiled.TERM_SLOTS) == set(compiled.TERM_KINDS) == set(classes)

@@ -10,7 +10,7 @@ import pytest
 from test_cli import tdetsm
 
 from tdetsm_cli import load_scenario
-from tdetsm_cli.condition import lemma2_norms, tde_condition
+from tdetsm_cli.model.condition import lemma2_norms, tde_condition
 
 
 def _inertia(sc) -> float:

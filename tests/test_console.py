@@ -16,8 +16,8 @@ from rich.console import Console
 from rich.table import Table
 
 import tdetsm_cli
-from tdetsm_cli import report
-from tdetsm_cli.cli import cli
+from tdetsm_cli.faces import report
+from tdetsm_cli.faces.cli import cli
 
 PACKAGE = Path(tdetsm_cli.__file__).parent
 NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[+-]?\d+)?")
@@ -35,7 +35,7 @@ def invoke(*args, env=None):
 def rich_importers() -> list[str]:
     """The package's modules that import rich, at any depth of their code."""
     found = []
-    for path in sorted(PACKAGE.glob("*.py")):
+    for path in sorted(PACKAGE.rglob("*.py")):
         tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
         for node in ast.walk(tree):
             names = (
@@ -46,13 +46,13 @@ def rich_importers() -> list[str]:
                 else []
             )
             if any(n == "rich" or n.startswith("rich.") for n in names):
-                found.append(path.name)
+                found.append(path.relative_to(PACKAGE).as_posix())
                 break
     return found
 
 
 def test_only_report_imports_rich():
-    assert rich_importers() == ["report.py"]
+    assert rich_importers() == ["faces/report.py"]
 
 
 def whole(text: str, width: int = 80) -> list[str]:

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import tdetsm_cli.controllers as controllers
+import tdetsm_cli.control.controllers as controllers
 from tdetsm_cli import load_scenario, simulate
-from tdetsm_cli.controllers import Gains, TDEController, gains_for, sig
-from tdetsm_cli.robots import known_robots
+from tdetsm_cli.control.controllers import Gains, TDEController, gains_for, sig
+from tdetsm_cli.model.robots import known_robots
 
 L = 1e-3
 

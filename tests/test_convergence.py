@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from tdetsm_cli import load_scenario
-from tdetsm_cli.studies import ENSEMBLE, ensemble_rms
+from tdetsm_cli.studies.studies import ENSEMBLE, ensemble_rms
 
 DATA = json.loads((Path(__file__).parent / "data" / "convergence.json").read_text())
 

@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 
 from tdetsm_cli import load_scenario, simulate
-from tdetsm_cli.baselines import BASELINES, ctc
-from tdetsm_cli.baselines.ctc import CTC
-from tdetsm_cli.robots import mass_matrix
+from tdetsm_cli.control.baselines import BASELINES, ctc
+from tdetsm_cli.control.baselines.ctc import CTC
+from tdetsm_cli.model.robots import mass_matrix
 
 # puma with nothing the nominal model lacks: no friction, no sensor error, no saturation,
 # no payload (puma has no [[disturbance]]); the plant stays RK4 at 1 ms
@@ -168,7 +168,7 @@ def test_at_the_options_defaults_the_torque_is_the_computed_torque_formula_to_th
     torque limit and the friction levels) at k_i = 0, friction_error = 0: every sample's torque
     is M_hat(y) (qdd_d + K_D e_dot + K_P e) + rnea(y, v_hat, 0), evaluated here in that order
     on a model of our own, bit for bit."""
-    from tdetsm_cli import registry
+    from tdetsm_cli.control import registry
 
     sc = load_scenario(  # puma.toml turns the friction model on (for the league): off here
         "puma", {"run.duration": 3.0, "startup.hold": 0.2, "control.ctc.friction_error": 0.0}

@@ -11,7 +11,7 @@ from pathlib import Path
 import click
 import pytest
 
-from tdetsm_cli.cli import cli
+from tdetsm_cli.faces.cli import cli
 
 ROOT = Path(__file__).resolve().parent.parent
 SHELL_FENCES = {"sh", "bash", "shell", "console", "zsh"}
@@ -187,7 +187,7 @@ def test_docs_commands_are_real(doc):
 def test_every_laws_gain_is_documented_with_its_unit_and_default():
     """docs/scenarios.md's [control.NAME] table has a row per gain of every law, with the
     unit and the default the code declares (registry.py)."""
-    from tdetsm_cli import registry
+    from tdetsm_cli.control import registry
 
     text = (ROOT / "docs" / "scenarios.md").read_text(encoding="utf-8")
     rows = {m.group(1): m.group(0) for m in re.finditer(r"^\| `([\w.-]+)` \|.*$", text, re.M)}

@@ -12,14 +12,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tdetsm_cli.disturbance import Disturbance
-from tdetsm_cli.drive import Drive
-from tdetsm_cli.drivetrain import DrivePlant
-from tdetsm_cli.engines import simulate
 from tdetsm_cli.errors import ScenarioError
-from tdetsm_cli.friction import JointFriction
-from tdetsm_cli.robots import load_robot
-from tdetsm_cli.scenarios import load_scenario
+from tdetsm_cli.loop.engines import simulate
+from tdetsm_cli.model.disturbance import Disturbance
+from tdetsm_cli.model.drive import Drive
+from tdetsm_cli.model.friction import JointFriction
+from tdetsm_cli.model.robots import load_robot
+from tdetsm_cli.plant.drivetrain import DrivePlant
+from tdetsm_cli.scenario.scenarios import load_scenario
 
 LOCKED = JointFriction(np.zeros(1), np.full(1, 1e9), np.full(1, 1e9), np.ones(1))  # stiction
 
@@ -174,7 +174,7 @@ def test_scara_flex_keeps_hsia_last_and_takes_the_proposed_laws_margin():
     one-period delay, Hsia's law is still the worst on both axes by a factor of 4 or more,
     but the proposed law's margin over Jin's shrinks on both axes and is gone on Y (measured:
     Jin / proposed 4.3 and 3.6 on scara-circle, 1.20 and 0.88 on scara-flex)."""
-    from tdetsm_cli.engines import run_controllers
+    from tdetsm_cli.loop.engines import run_controllers
 
     margins = {}
     for name in ("scara-circle", "scara-flex"):
@@ -232,7 +232,7 @@ def test_lemma2_with_a_drive_train_counts_the_motor_alone():
     """Above the transmission's modes the TDE accelerates the motor's J alone: with
     J = 0.2 < M_bar / 2 = 0.5 the condition fails (|1 - 1.0 / 0.2| = 4), as the run does,
     though M + J alone would pass it (0.17)."""
-    from tdetsm_cli.condition import tde_condition
+    from tdetsm_cli.model.condition import tde_condition
 
     sc = load_scenario(
         "sim-one",

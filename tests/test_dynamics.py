@@ -16,7 +16,7 @@ import pytest
 import yourdfpy
 from scipy.integrate import solve_ivp
 
-from tdetsm_cli.robots import load_robot
+from tdetsm_cli.model.robots import load_robot
 
 ROBOTS = ["single_arm", "planar_2dof", "scara", "puma3"]
 N_STATES = 50

@@ -1,5 +1,6 @@
-"""The event-located RK4 plant (tdetsm_cli/eventplant.py): the friction invariants hold, events
-land where closed forms put them, and it is the limit the first-order Moreau scheme tends to."""
+"""The event-located RK4 plant (tdetsm_cli/plant/eventplant.py): the friction invariants hold,
+events land where closed forms put them, and it is the limit the first-order Moreau scheme
+tends to."""
 
 from __future__ import annotations
 
@@ -9,11 +10,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tdetsm_cli.disturbance import Disturbance
-from tdetsm_cli.eventplant import EventPlant
-from tdetsm_cli.friction import JointFriction
-from tdetsm_cli.plant import Plant
-from tdetsm_cli.robots import load_robot
+from tdetsm_cli.model.disturbance import Disturbance
+from tdetsm_cli.model.friction import JointFriction
+from tdetsm_cli.model.robots import load_robot
+from tdetsm_cli.plant.eventplant import EventPlant
+from tdetsm_cli.plant.plant import Plant
 
 L = 1e-3
 
@@ -149,7 +150,7 @@ def test_fallback_to_moreau_keeps_the_physics(monkeypatch):
     """With the event budget at zero every event hands the rest of its period to the Moreau
     scheme: the Coulomb stop still ends exactly at rest, near v0^2 / (2 F_c) (within the
     fallback's first-order error, 1e-5 m at 10 us steps), and then holds bit for bit."""
-    import tdetsm_cli.eventplant as ev
+    import tdetsm_cli.plant.eventplant as ev
 
     monkeypatch.setattr(ev, "MAX_EVENTS", 0)
     p = EventPlant(load_robot("single_arm", gravity=0.0), fr(0.0, 5.0, 5.0), Disturbance(), L)

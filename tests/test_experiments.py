@@ -8,10 +8,11 @@ import pinocchio as pin
 import pytest
 from textedit import replaced
 
-from tdetsm_cli import ScenarioError, UserInputError, load_scenario, metrics, simulate
-from tdetsm_cli.robots import load_robot, with_payload
-from tdetsm_cli.simulation import frame_positions
-from tdetsm_cli.studies import calibrate, parse_values, sweep
+from tdetsm_cli import ScenarioError, UserInputError, load_scenario, simulate
+from tdetsm_cli.loop.simulation import frame_positions
+from tdetsm_cli.model.robots import load_robot, with_payload
+from tdetsm_cli.studies import metrics
+from tdetsm_cli.studies.studies import calibrate, parse_values, sweep
 
 
 def central(f, t, dt):

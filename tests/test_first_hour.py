@@ -78,8 +78,8 @@ def test_a_divergence_names_the_tde_condition_where_it_is_broken(tmp_path):
 
 
 def test_a_tuned_scenario_extends_a_shipped_one_by_its_name(tmp_path):
-    from tdetsm_cli.paths import data_dir
-    from tdetsm_cli.tune import extends_target
+    from tdetsm_cli.scenario.paths import data_dir
+    from tdetsm_cli.studies.tune import extends_target
 
     assert extends_target(str(data_dir("scenarios") / "track.toml")) == "track"
     (tmp_path / "mine.toml").write_text('extends = "track"\n')
@@ -87,7 +87,7 @@ def test_a_tuned_scenario_extends_a_shipped_one_by_its_name(tmp_path):
 
 
 def test_the_tuner_says_when_its_m_bar_breaks_lemma_2():
-    from tdetsm_cli.tune import lemma2_note
+    from tdetsm_cli.studies.tune import lemma2_note
 
     broken = {"tde_condition": {"max": 1.8, "share_below_1": 0.03}}
     assert "on 3 % of the trajectory only" in lemma2_note(broken) and "--guard" in (
@@ -117,8 +117,9 @@ def test_units_follow_each_joints_type(tmp_path):
     """panda's fingers slide: their errors are lengths (report.length_unit, mm by default),
     their efforts forces (N), in the table, --json and the figures; the arm's joints keep the
     angle unit (issue 23: the fingers' metres were printed as if radians)."""
-    from tdetsm_cli import metrics, plots
-    from tdetsm_cli.engines import run_controllers
+    from tdetsm_cli.faces import plots
+    from tdetsm_cli.loop.engines import run_controllers
+    from tdetsm_cli.studies import metrics
 
     over = {"robot.urdf": "panda", "run.duration": 0.3}
     sc = load_scenario("track", over)

@@ -1,4 +1,4 @@
-"""Set-valued implicit joint friction (tdetsm_cli/friction.py) through the plant and directly.
+"""Set-valued implicit joint friction (tdetsm_cli/model/friction.py) through the plant and directly.
 
 Each friction property has its own test.  Every random case comes from a seeded
 ``numpy.random.Generator``, so a failure reproduces.  Tolerances are stated, with their
@@ -16,10 +16,10 @@ import pinocchio as pin
 import pytest
 from scipy.integrate import solve_ivp
 
-from tdetsm_cli.disturbance import Disturbance
-from tdetsm_cli.friction import JointFriction, friction_impulse
-from tdetsm_cli.plant import Plant
-from tdetsm_cli.robots import load_robot
+from tdetsm_cli.model.disturbance import Disturbance
+from tdetsm_cli.model.friction import JointFriction, friction_impulse
+from tdetsm_cli.model.robots import load_robot
+from tdetsm_cli.plant.plant import Plant
 
 G_PAPER = 9.8  # the paper's g, m/s^2
 EPS = np.finfo(float).eps
@@ -489,7 +489,7 @@ def test_the_fallback_is_the_convex_problems_minimizer(n):
     minimizer (Powell, from v_free and from 0) finds no lower f."""
     from scipy.optimize import minimize
 
-    from tdetsm_cli.friction import FrictionSolver
+    from tdetsm_cli.model.friction import FrictionSolver
 
     gen = np.random.default_rng(77 + n)
     for case in range(40):
@@ -607,8 +607,8 @@ def test_round_off_at_the_edge_of_sticking_never_fails_the_convex_solve(monkeypa
     of these steps fail (measured: 19 of the 200), and which fail turns on how exp and
     the products round, so that a run stopped on one CPU and finished on another (issue 23,
     panda's tuning).  Python and the compiled core give the same bits."""
-    from tdetsm_cli import compiled
-    from tdetsm_cli import friction as fr
+    from tdetsm_cli.model import friction as fr
+    from tdetsm_cli.plant import compiled
 
     cases = list(_edge_cases(200))
     monkeypatch.setattr(fr, "CONVEX_TOLERANCE", 0.0)

@@ -21,10 +21,12 @@ import numpy as np
 import pytest
 from test_cli import tdetsm
 
-from tdetsm_cli import batchfile, paths, scenarios, studies
-from tdetsm_cli.catalog import ERD_ARMS, erd_arms
 from tdetsm_cli.errors import UserInputError
-from tdetsm_cli.params import SWEEPABLE
+from tdetsm_cli.results import batchfile
+from tdetsm_cli.scenario import paths, scenarios
+from tdetsm_cli.scenario.catalog import ERD_ARMS, erd_arms
+from tdetsm_cli.scenario.params import SWEEPABLE
+from tdetsm_cli.studies import studies
 
 RNG_SEED = 13  # the number: every generated case is the same on every run
 CAP_BYTES = paths.MAX_FILE_BYTES

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-LAWS = Path(__file__).resolve().parent.parent / "tdetsm_cli" / "laws"
+LAWS = Path(__file__).resolve().parent.parent / "tdetsm_cli" / "control" / "laws"
 
 NEW_LAW = '''"""TDE + PD with a boost: tau = tau_{t-L} - M_bar qdd_{t-L}
 + M_bar (qdd_d + boost (K_D e_dot + K_P e)), a test law that exists only in a temporary copy
@@ -61,18 +61,20 @@ class Law:
         return self.n_hat + self.injection
 '''
 
-# run the CLI with tdetsm_cli.laws loaded from the copy (before anything imports the real one)
+# the CLI with tdetsm_cli.control.laws loaded from the copy (before anything imports the real
+# one)
 LAW_LABEL = "TDE + boosted PD (test)"
 RUNNER = """
 import importlib.util, sys
+import tdetsm_cli.control  # the room the copy goes into
 folder = sys.argv[1]
 spec = importlib.util.spec_from_file_location(
-    "tdetsm_cli.laws", folder + "/__init__.py", submodule_search_locations=[folder]
+    "tdetsm_cli.control.laws", folder + "/__init__.py", submodule_search_locations=[folder]
 )
 module = importlib.util.module_from_spec(spec)
-sys.modules["tdetsm_cli.laws"] = module
+sys.modules["tdetsm_cli.control.laws"] = module
 spec.loader.exec_module(module)
-from tdetsm_cli.cli import main
+from tdetsm_cli.faces.cli import main
 sys.argv = ["tdetsm", *sys.argv[2:]]
 main()
 """

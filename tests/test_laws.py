@@ -1,4 +1,5 @@
-"""The laws of tdetsm_cli.laws: their equations, their gains' checks and the model-free boundary.
+"""The laws of tdetsm_cli.control.laws: their equations, their gains' checks and the model-free
+boundary.
 
 Each law is fed open-loop sequences (measurements, reference, applied torque) and held to its
 equations computed here independently; tolerances are stated where they are not exact.
@@ -13,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdetsm_cli.controllers import Gains, TDEController
-from tdetsm_cli.laws import LAWS, adrc, asmc, ntsm, pid, spec, sta
+from tdetsm_cli.control.controllers import Gains, TDEController
+from tdetsm_cli.control.laws import LAWS, adrc, asmc, ntsm, pid, spec, sta
 
 L = 1e-3
-LAW_DIR = Path(__file__).resolve().parent.parent / "tdetsm_cli" / "laws"
+LAW_DIR = Path(__file__).resolve().parent.parent / "tdetsm_cli" / "control" / "laws"
 
 
 def shared_gains(n=2):
@@ -383,11 +384,11 @@ def test_laws_load_no_model():
     """Importing the laws in a fresh interpreter loads neither pinocchio nor the package's
     modules that know a model."""
     code = (
-        "import sys, tdetsm_cli.laws.ntsm, tdetsm_cli.laws.sta, tdetsm_cli.laws.asmc, "
-        "tdetsm_cli.laws.pid, tdetsm_cli.laws.adrc\n"
+        "import sys, tdetsm_cli.control.laws.ntsm, tdetsm_cli.control.laws.sta, "
+        "tdetsm_cli.control.laws.asmc, tdetsm_cli.control.laws.pid, tdetsm_cli.control.laws.adrc\n"
         "bad = [m for m in sys.modules if m.split('.')[0] == 'pinocchio' or m in "
-        "('tdetsm_cli.robots', 'tdetsm_cli.plant', 'tdetsm_cli.scenarios', "
-        "'tdetsm_cli.simulation', 'tdetsm_cli.compiled')]\n"
+        "('tdetsm_cli.model.robots', 'tdetsm_cli.plant.plant', 'tdetsm_cli.scenario.scenarios', "
+        "'tdetsm_cli.loop.simulation', 'tdetsm_cli.plant.compiled')]\n"
         "print(bad)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -395,7 +396,7 @@ def test_laws_load_no_model():
 
 
 def test_law_sources_import_only_what_a_model_free_law_may():
-    allowed = {"__future__", "numpy", "math", "dataclasses", "tdetsm_cli.controllers"}
+    allowed = {"__future__", "numpy", "math", "dataclasses", "tdetsm_cli.control.controllers"}
     local = {"spec", "ntsm", "sta", "asmc", "pid", "adrc"}
     files = sorted(LAW_DIR.glob("*.py"))
     assert {f.stem for f in files} >= local | {"__init__"}

@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 from test_cli import tdetsm
 
-from tdetsm_cli import lawtune, load_scenario, registry, simulate
+from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli.control import registry
 from tdetsm_cli.errors import UserInputError
+from tdetsm_cli.studies import lawtune
 
 SHORT = {"run.duration": 0.5, "startup.hold": 0.1}  # sim-one: 10 s runs otherwise
 BUDGET = 8  # lawtune.MIN_BUDGET: the tests' searches; the shipped gains use 64

@@ -12,9 +12,10 @@ import pytest
 from test_cli import tdetsm
 from test_lawtune import PLUGIN
 
-from tdetsm_cli import league as lg
-from tdetsm_cli import load_scenario, registry, simulate
-from tdetsm_cli.metrics import TIMING
+from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli.control import registry
+from tdetsm_cli.studies import league as lg
+from tdetsm_cli.studies.metrics import TIMING
 
 SUITE = textwrap.dedent(
     """

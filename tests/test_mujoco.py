@@ -18,8 +18,8 @@ mujoco = pytest.importorskip(
     "mujoco", reason="MuJoCo is not installed (it is no dependency of tdetsm; pip install mujoco)"
 )
 
-from tdetsm_cli.paths import data_dir  # noqa: E402
-from tdetsm_cli.robots import load_robot  # noqa: E402
+from tdetsm_cli.model.robots import load_robot  # noqa: E402
+from tdetsm_cli.scenario.paths import data_dir  # noqa: E402
 
 URDFS = sorted(data_dir("urdf").glob("*.urdf"))
 

@@ -6,11 +6,14 @@ import numpy as np
 import pytest
 from textedit import replaced
 
-from tdetsm_cli import ScenarioError, cli, load_scenario, params, studies
-from tdetsm_cli.batchfile import ALIASES, load_batch
-from tdetsm_cli.plantstep import MAX_SUBSTEPS, RK4_LIMIT, StepError, choose_step
-from tdetsm_cli.robots import load_robot
-from tdetsm_cli.studies import SWEEP_PARAMS
+from tdetsm_cli import ScenarioError, load_scenario
+from tdetsm_cli.faces import cli
+from tdetsm_cli.model.robots import load_robot
+from tdetsm_cli.plant.plantstep import MAX_SUBSTEPS, RK4_LIMIT, StepError, choose_step
+from tdetsm_cli.results.batchfile import ALIASES, load_batch
+from tdetsm_cli.scenario import params
+from tdetsm_cli.studies import studies
+from tdetsm_cli.studies.studies import SWEEP_PARAMS
 
 # ---------------------------------------------------------------------------------------
 # one registry

@@ -1,4 +1,4 @@
-"""The plant (tdetsm_cli/plant.py): energy behaviour, the disturbance sign, PeriodTorques.
+"""The plant (tdetsm_cli/plant/plant.py): energy behaviour, the disturbance sign, PeriodTorques.
 
 Tolerances are stated, with their justification, next to each comparison.  The energy scale
 used for relative tolerances is the kinetic energy exchanged during the run (max KE), which
@@ -14,10 +14,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tdetsm_cli.disturbance import Constant, Disturbance, Spring
-from tdetsm_cli.friction import JointFriction
-from tdetsm_cli.plant import Plant
-from tdetsm_cli.robots import load_robot
+from tdetsm_cli.model.disturbance import Constant, Disturbance, Spring
+from tdetsm_cli.model.friction import JointFriction
+from tdetsm_cli.model.robots import load_robot
+from tdetsm_cli.plant.plant import Plant
 
 G_PAPER = 9.8  # m/s^2
 PERIOD = 1e-3  # control period, s

@@ -9,8 +9,8 @@ from textedit import replaced
 
 from tdetsm_cli import load_scenario, simulate
 from tdetsm_cli.errors import ScenarioError, SimulationDiverged
-from tdetsm_cli.plantstep import RK4_LIMIT, viscous_rate
-from tdetsm_cli.robots import load_robot
+from tdetsm_cli.model.robots import load_robot
+from tdetsm_cli.plant.plantstep import RK4_LIMIT, viscous_rate
 
 # a light wrist about z: I = izz + m d^2 = 1e-4 + 0.01 * 0.1^2 = 2e-4 kg m^2 (xArm7's joint 7
 # has 1.4e-4 kg m^2 and a URDF damping of 2 N m s/rad)

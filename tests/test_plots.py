@@ -10,9 +10,10 @@ import pytest
 from test_batchrun import SMALL, write
 from test_cli import tdetsm
 
-from tdetsm_cli import load_scenario, plots, simulate
-from tdetsm_cli.batchfile import Run
-from tdetsm_cli.saved import save_run
+from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli.faces import plots
+from tdetsm_cli.results.batchfile import Run
+from tdetsm_cli.results.saved import save_run
 
 
 def saved(tmp_path, name, controller, over, label):
@@ -275,8 +276,8 @@ def test_each_controller_keeps_its_colour_across_figures(tmp_path):
     runs of one controller keep its colour, their dashes and labels telling them apart."""
     from matplotlib.colors import to_hex
 
-    from tdetsm_cli.engines import run_controllers
-    from tdetsm_cli.registry import colour
+    from tdetsm_cli.control.registry import colour
+    from tdetsm_cli.loop.engines import run_controllers
 
     over = {"run.duration": 0.5}
     (a, _), (b, _) = (saved(tmp_path, "sim-one", c, over, c) for c in ("hsia", "tsm"))
@@ -302,8 +303,8 @@ def test_a_sweep_and_a_payload_row_draw_the_controller_in_its_own_colour(tmp_pat
     every other figure (issue 23: they used matplotlib's cycle)."""
     from matplotlib.colors import to_hex
 
-    from tdetsm_cli import studies
-    from tdetsm_cli.registry import colour
+    from tdetsm_cli.control.registry import colour
+    from tdetsm_cli.studies import studies
 
     tsm = colour("tsm").lower()
     sc, outcomes = studies.compare_outcomes(

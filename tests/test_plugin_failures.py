@@ -512,7 +512,7 @@ def test_8_the_drive_tables_unknown_key_message_names_damping(tmp_path):
 
 
 def test_8_the_mesh_loaders_note_is_one_line_that_keeps_its_reason():
-    from tdetsm_cli.linkgeometry import _reason
+    from tdetsm_cli.model.linkgeometry import _reason
 
     said = _reason(ValueError("while parsing\\n" + "context " * 60 + "\nthe mesh is gone"))
     assert "\n" not in said and "\\n" not in said and said.endswith("the mesh is gone")
@@ -566,7 +566,7 @@ def test_a_pooled_worker_outlives_the_thread_that_asked_for_it(here, monkeypatch
     """A worker dies with the thread that started it (PR_SET_PDEATHSIG is per thread): every
     worker is started from one long-lived thread, so one started for a batch on two workers
     serves the next batch too, not killed when the first batch's threads end."""
-    from tdetsm_cli.engines import simulate_batch
+    from tdetsm_cli.loop.engines import simulate_batch
 
     monkeypatch.chdir(here)
     sc = load_scenario(here / "s.toml")

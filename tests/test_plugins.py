@@ -12,17 +12,18 @@ import numpy as np
 import pytest
 from test_cli import ENV, tdetsm
 
-from tdetsm_cli import compiled, load_scenario, simulate
-from tdetsm_cli.controllers import TDEController
-from tdetsm_cli.engines import prepare
+from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli.control.controllers import TDEController
 from tdetsm_cli.errors import PluginError, ScenarioError
-from tdetsm_cli.simulation import drive, periods
+from tdetsm_cli.loop.engines import prepare
+from tdetsm_cli.loop.simulation import drive, periods
+from tdetsm_cli.plant import compiled
 
 SHORT = {"run.duration": 1.0, "startup.hold": 0.2}
 
 PLUGINS = textwrap.dedent('''
     import numpy as np
-    from tdetsm_cli.controllers import Gains, TDEController
+    from tdetsm_cli.control.controllers import Gains, TDEController
 
     class Wrapped(TDEController):
         """The built-in eq. (13), as a plug-in built by parameter name."""
@@ -311,7 +312,7 @@ def test_nothing_handed_to_a_plugin_reaches_the_model(plugin_file):
     over what it was handed leaves the run as it was."""
     import sys
 
-    from tdetsm_cli import plugins
+    from tdetsm_cli.control import plugins
 
     sc = load_scenario("sim-two", SHORT)
     spec = f"{plugin_file}:Spy"
@@ -576,7 +577,7 @@ def test_every_result_records_its_engine_and_workers(plugin_file, tmp_path):
     moreau = load_scenario(
         "sim-two", {"run.duration": 0.2, "plant.integrator": "moreau", "plant.step": 1e-4}
     )
-    from tdetsm_cli.engines import simulate_batch
+    from tdetsm_cli.loop.engines import simulate_batch
 
     got = simulate_batch([(moreau, "tsm", 1), (moreau, "tsm", 2)], threads=2)
     assert [(r.engine, r.workers) for r in got] == [("python", "processes")] * 2

@@ -30,10 +30,10 @@ import pytest
 from test_cli import tdetsm
 
 from tdetsm_cli import load_scenario, simulate
-from tdetsm_cli.batchfile import Run
-from tdetsm_cli.paths import data_dir
-from tdetsm_cli.replay import nice_floor, replay_html, write_replay
-from tdetsm_cli.saved import load_saved, save_run
+from tdetsm_cli.faces.replay import nice_floor, replay_html, write_replay
+from tdetsm_cli.results.batchfile import Run
+from tdetsm_cli.results.saved import load_saved, save_run
+from tdetsm_cli.scenario.paths import data_dir
 
 # Link matrices: the page holds Pinocchio's joint poses as float64 and composes
 # oMi * placement in float64, as Pinocchio does; the bound allows a few units of the last
@@ -495,7 +495,7 @@ def test_nice_floor():
 def test_no_link_is_drawn_through_the_floor(runs, open_page, tmp_path):
     """The floor grid is the base plane, or, where a run reaches below it (the UR5 on
     `track` takes its tool under its base), the lowest point the run reaches (issue 23)."""
-    from tdetsm_cli.saved import load_saved
+    from tdetsm_cli.results.saved import load_saved
 
     _, arrays, sc = load_saved(runs["ur5"])
     model = sc.robot.model

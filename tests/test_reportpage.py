@@ -24,7 +24,9 @@ import pytest
 from test_cli import tdetsm
 from test_docs import check_command
 
-from tdetsm_cli import load_scenario, plots, reportcontent, reportpage, saved
+from tdetsm_cli import load_scenario
+from tdetsm_cli.faces import plots, reportcontent, reportpage
+from tdetsm_cli.results import saved
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -310,8 +312,8 @@ def test_the_page_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
 def test_a_run_in_memory_plots_as_its_saved_run(tmp_path):
     """plots.ResultRun, the page's adapter, gives the figures what a saved run gives them:
     the same arrays, the same description, the same curve labels."""
-    from tdetsm_cli.batchfile import Run
-    from tdetsm_cli.engines import simulate
+    from tdetsm_cli.loop.engines import simulate
+    from tdetsm_cli.results.batchfile import Run
 
     sc = load_scenario("sim-one", {"run.duration": 0.3})
     res = simulate(sc, "jin")

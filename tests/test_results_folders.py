@@ -33,7 +33,7 @@ import pytest
 from test_batchrun import rows_of, strip_wall
 from test_cli import ENV, tdetsm
 
-from tdetsm_cli.saved import ADDED, SERIES
+from tdetsm_cli.results.saved import ADDED, SERIES
 
 TINY = """
 [batch]
@@ -714,7 +714,7 @@ def test_a_stale_lock_file_does_not_stop_a_batch(base, tmp_path):
 
 def test_a_held_lock_refuses_in_process_too(base, tmp_path):
     """The lock against this process's own holder (store.Lock), without a subprocess."""
-    from tdetsm_cli.store import Lock
+    from tdetsm_cli.results.store import Lock
 
     folder = tmp_path / "batch"
     shutil.copytree(base / "batch", folder)

@@ -14,7 +14,7 @@ from textedit import replaced
 
 from tdetsm_cli import load_scenario, simulate
 from tdetsm_cli.errors import RobotError, ScenarioError
-from tdetsm_cli.robots import (
+from tdetsm_cli.model.robots import (
     CONTINUOUS_RANGE,
     INERTIA_KEYS,
     erd_arms,

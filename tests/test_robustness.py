@@ -14,12 +14,12 @@ import pytest
 from test_cli import tdetsm
 
 from tdetsm_cli import load_scenario, simulate
-from tdetsm_cli import robustness as study
-from tdetsm_cli.cli import RANGES
 from tdetsm_cli.errors import UserInputError
-from tdetsm_cli.metrics import TIMING
-from tdetsm_cli.plots import robustness as robustness_figure
-from tdetsm_cli.scenarios import UNITS
+from tdetsm_cli.faces.cli import RANGES
+from tdetsm_cli.faces.plots import robustness as robustness_figure
+from tdetsm_cli.scenario.scenarios import UNITS
+from tdetsm_cli.studies import robustness as study
+from tdetsm_cli.studies.metrics import TIMING
 
 SHORT = {"run.duration": 2.0}  # sim-two: 1 s hold + 2 s of trajectory
 

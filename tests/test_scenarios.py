@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tdetsm_cli import ScenarioError, list_scenarios, load_scenario
-from tdetsm_cli.scenarios import scenario_names
+from tdetsm_cli.scenario.scenarios import scenario_names
 
 SIM_TWO = """
 name = "t"

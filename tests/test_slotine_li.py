@@ -9,11 +9,12 @@ import pinocchio as pin
 import pytest
 from test_cli import tdetsm
 
-from tdetsm_cli import load_scenario, registry, simulate
-from tdetsm_cli.baselines import BASELINES, slotine_li
-from tdetsm_cli.baselines.slotine_li import SlotineLi
+from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli.control import registry
+from tdetsm_cli.control.baselines import BASELINES, slotine_li
+from tdetsm_cli.control.baselines.slotine_li import SlotineLi
 from tdetsm_cli.errors import ScenarioError
-from tdetsm_cli.robots import load_robot, mass_matrix
+from tdetsm_cli.model.robots import load_robot, mass_matrix
 
 # puma without friction or sensor error (noise off, an unquantized encoder); the actuator's
 # torque limit and the paper's gains (M_bar, K_P = 100, K_D = 20) stay

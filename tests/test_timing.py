@@ -368,7 +368,7 @@ def test_linear_duration_makes_growth_large():
 
 def write_scenario(folder, delay_periods, latency_periods, m_bar):
     """A scenario file for one case, extending nothing; loaded."""
-    from tdetsm_cli.scenarios import load_scenario
+    from tdetsm_cli.scenario.scenarios import load_scenario
 
     def num(x) -> str:  # a TOML float (a NumPy scalar's repr is not one)
         return repr(float(x))
@@ -455,8 +455,8 @@ def test_sim_bounded_below_and_growing_above_m_star(tmp_path, case):
     model predicts > 10^6 growth per 4 s, test_linear_duration_makes_growth_large), or the
     error of the last second is more than 1000 times that of the first.
     """
-    from tdetsm_cli.engines import simulate
     from tdetsm_cli.errors import SimulationDiverged
+    from tdetsm_cli.loop.engines import simulate
 
     m_star = case_m_star(tmp_path, case)
 
@@ -478,7 +478,7 @@ def test_sim_matches_the_model_step_by_step(tmp_path, case):
     simulator's own sampled reference: RK4 is exact for the piecewise-constant torque (the
     switch at t_k + L/2 falls on a plant step), so this pins the delay and latency semantics
     (which torque is felt when, which sample is seen) to 1e-9 rad."""
-    from tdetsm_cli.engines import simulate
+    from tdetsm_cli.loop.engines import simulate
 
     m_star = case_m_star(tmp_path, case)
     sc = write_scenario(tmp_path, case[0], case[1], 0.5 * m_star)

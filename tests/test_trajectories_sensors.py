@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from tdetsm_cli.sensors import Encoder, encoder_resolution
-from tdetsm_cli.trajectories import DecayingSine, QuinticSegments
+from tdetsm_cli.model.sensors import Encoder, encoder_resolution
+from tdetsm_cli.model.trajectories import DecayingSine, QuinticSegments
 
 
 def central(f, t, dt):

@@ -11,9 +11,9 @@ import pytest
 from test_cli import tdetsm
 
 from tdetsm_cli import load_scenario, simulate
-from tdetsm_cli import tune as tuning
-from tdetsm_cli.robots import known_robots
-from tdetsm_cli.simulation import SimulationResult
+from tdetsm_cli.loop.simulation import SimulationResult
+from tdetsm_cli.model.robots import known_robots
+from tdetsm_cli.studies import tune as tuning
 
 PANDA = {"robot.urdf": "panda", "robot.lock": ["panda_finger_joint1", "panda_finger_joint2"]}
 # a tuning is some 40 runs per robot: minutes with the compiled core, an hour without it

@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tdetsm_cli import ScenarioError, load_scenario, simulate, studies
-from tdetsm_cli.paths import data_dir
+from tdetsm_cli import ScenarioError, load_scenario, simulate
+from tdetsm_cli.scenario.paths import data_dir
+from tdetsm_cli.studies import studies
 
 _watched: dict[str, int] = {}  # resolved path -> opens seen (the hook stays for the session)
 

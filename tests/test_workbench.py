@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 from test_cli import tdetsm
 
-from tdetsm_cli import load_scenario, registry, simulate
+from tdetsm_cli import load_scenario, simulate
+from tdetsm_cli.control import registry
 from tdetsm_cli.errors import ScenarioError
-from tdetsm_cli.robots import known_robots
+from tdetsm_cli.model.robots import known_robots
 
 PAPER_SCENARIOS = ("sim-one", "sim-two", "scara-circle", "scara-chaotic", "puma")
 LAWS = tuple(n for n in registry.names() if registry.is_law(n))
@@ -61,7 +62,7 @@ def test_the_model_based_baselines_alone_load_a_model():
     sc = load_scenario("puma", {"run.duration": 0.01, "startup.hold": 0.0})
     for name in MODEL_BASED:
         module = registry._modules()[name]
-        assert module.__name__.startswith("tdetsm_cli.baselines."), name
+        assert module.__name__.startswith("tdetsm_cli.control.baselines."), name
         law = registry.build(name, sc)
         assert isinstance(law.model, pin.Model) and law.model is not sc.robot.model, name
         assert law.model.nv == sc.n and list(law.model.names) == list(sc.robot.model.names)
@@ -213,8 +214,8 @@ SIM_ONE_RTOL = 1e-3
 def test_the_shipped_league_of_sim_one_is_what_the_league_computes():
     """docs/league/paper.json (the docs' tables) against the league run again on its first
     scenario: every rank equal, every mean and interval bound within SIM_ONE_RTOL."""
-    from tdetsm_cli import league as lg
-    from tdetsm_cli.cli import _finite
+    from tdetsm_cli.faces.cli import _finite
+    from tdetsm_cli.studies import league as lg
 
     stored = _shipped("paper")
     suite = lg.load_suite("paper")
@@ -235,9 +236,9 @@ def test_the_shipped_league_of_sim_one_is_what_the_league_computes():
 @pytest.mark.parametrize("suite", ["paper", "hardware", "frictionless"])
 def test_every_shipped_league_is_what_the_league_computes(suite):
     """On the machine that wrote docs/league (tools/gen_league_docs.py says how), bit for bit."""
-    from tdetsm_cli import league as lg
-    from tdetsm_cli.cli import _finite
-    from tdetsm_cli.metrics import TIMING
+    from tdetsm_cli.faces.cli import _finite
+    from tdetsm_cli.studies import league as lg
+    from tdetsm_cli.studies.metrics import TIMING
 
     rep = _finite(lg.league(lg.load_suite(suite), threads=2))
     rep.pop(TIMING)
@@ -251,7 +252,7 @@ def test_the_shipped_robustness_table_is_what_the_study_computes():
     """docs/league/robustness-puma.json (docs/workbench.md's robustness table and its
     figures) against the study run again: 128 runs, 13 s on 2 cores; every median and worst
     RMS within 2 % (another machine's round-off, as for the league)."""
-    from tdetsm_cli import robustness as study
+    from tdetsm_cli.studies import robustness as study
 
     stored = _shipped("robustness-puma")
     box = study.make_box()  # the default box, as the command without a range option

@@ -26,8 +26,9 @@ SUITES = ("paper", "hardware", "frictionless")
 
 def box_table() -> str:
     """Every built-in's search box (lawtune.builtin_box), on puma."""
-    from tdetsm_cli import lawtune, registry
-    from tdetsm_cli.scenarios import load_scenario
+    from tdetsm_cli.control import registry
+    from tdetsm_cli.scenario.scenarios import load_scenario
+    from tdetsm_cli.studies import lawtune
 
     sc = load_scenario("puma")
     lines = ["| law | the box: every gain its equations use |", "|---|---|"]
@@ -81,7 +82,7 @@ def robustness_block() -> str:
     hsia,jin,tsm,ntsm --runs 32 --json`)."""
     import numpy as np
 
-    from tdetsm_cli.scenarios import load_scenario
+    from tdetsm_cli.scenario.scenarios import load_scenario
 
     rep = json.loads((LEAGUE / f"{ROBUSTNESS}.json").read_text(encoding="utf-8"))
     cols, rows = rep["columns"], {c["controller"]: c for c in rep["controllers"]}
@@ -149,7 +150,7 @@ def robustness_block() -> str:
 
 
 def blocks() -> dict[str, str]:
-    from tdetsm_cli.league import markdown
+    from tdetsm_cli.studies.league import markdown
 
     out = {"boxes": box_table(), "optimizer": optimizer_table(), ROBUSTNESS: robustness_block()}
     for suite in SUITES:

@@ -326,7 +326,7 @@ nb::dict drive(tdetsm::Loop& l, nb::object ctrl, nb::list q_des, nb::list qd_des
   c.ndarray_type = np.attr("ndarray");
   c.ndarray = (PyTypeObject*)c.ndarray_type.ptr();
   // the logged terms' names: plugins.TERMS, defined there once
-  for (nb::handle name : nb::module_::import_("tdetsm_cli.plugins").attr("TERMS"))
+  for (nb::handle name : nb::module_::import_("tdetsm_cli.control.plugins").attr("TERMS"))
     c.names.push_back(nb::cast<std::string>(name));
   c.terms.resize(c.names.size());
   c.logged.assign(c.names.size(), 1);
