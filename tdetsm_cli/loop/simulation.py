@@ -249,11 +249,11 @@ class Prepared:
     # the run's inputs, made when it is about to run (a batch checks every case first)
     @functools.cached_property
     def t(self) -> np.ndarray:
-        return control_instants(self.sc)
+        return self.sc.shared("instants", lambda: control_instants(self.sc))
 
     @functools.cached_property
     def reference(self):
-        return self.sc.trajectory.sample(self.t)
+        return self.sc.shared("reference", lambda: self.sc.trajectory.sample(self.t))
 
     @functools.cached_property
     def noise(self) -> np.ndarray | None:
@@ -651,18 +651,21 @@ def make_result(
     q_des, qd_des, qdd_des = reference
     out = sc.output
     if out.space == "cartesian":
-        error = frame_positions(out, q_des) - frame_positions(out, log["q"])
+        x_des = sc.shared(
+            f"frame positions {out.frame} {out.columns}", lambda: frame_positions(out, q_des)
+        )
+        error = x_des - frame_positions(out, log["q"])
     else:
         error = q_des - log["q"]
-    return SimulationResult(
+    return SimulationResult(  # its own copies of the inputs the runs share (Scenario.shared)
         scenario=sc.name,
         controller=controller,
         joint_names=sc.robot.joint_names,
         settle_time=sc.settle_time,
-        t=t,
-        q_des=q_des,
-        qd_des=qd_des,
-        qdd_des=qdd_des,
+        t=t.copy(),
+        q_des=q_des.copy(),
+        qd_des=qd_des.copy(),
+        qdd_des=qdd_des.copy(),
         saturated=saturated,
         columns=out.columns,
         space=out.space,

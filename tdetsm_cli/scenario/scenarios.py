@@ -151,6 +151,18 @@ class Scenario:
     # the plant step), keyed by the tables they were read from: a variant takes them over
     parts: dict = field(default_factory=dict, compare=False, repr=False)
 
+    def shared(self, name: str, make: Callable[[], Any]) -> Any:
+        """One of this scenario's run inputs (its instants, its reference samples, the
+        reference's frame positions), made once and shared, read-only, by every variant that
+        keeps its trajectory and time grid; made afresh where the scenario has no parts (one
+        unpickled in a worker)."""
+        holder = self.parts.get(RUN_INPUTS)
+        if holder is None:
+            return make()
+        if name not in holder:
+            holder[name] = _read_only(make())
+        return holder[name]
+
     def __getstate__(self) -> dict:
         """Pickled (to a worker process) without its parts: they are this process's."""
         return dict(self.__dict__, parts={})
@@ -427,6 +439,17 @@ def _label(path: Path) -> Path:
         return path
 
 
+RUN_INPUTS = "run inputs"  # Scenario.parts' holder of the values Scenario.shared makes
+
+
+def _read_only(value: Any) -> Any:
+    """``value`` (an array, or a tuple of them) made read-only: shared between runs."""
+    for a in value if isinstance(value, tuple) else (value,):
+        if isinstance(a, np.ndarray):
+            a.flags.writeable = False
+    return value
+
+
 def _key(*deps: Any) -> str:
     """What a part was built from, as text: TOML tables and plain values (an object built
     earlier by its id, which the scenario's parts keep alive)."""
@@ -508,6 +531,8 @@ def _build(path: Path, raw: dict, origin: dict[str, str], base: Scenario | None 
     paper = top.get("paper", {})
     _read_paper(_Table(file, "paper", paper, origin), len(rep.output.columns))
     top.done()
+    # the runs' inputs (Scenario.shared): one holder per trajectory and time grid
+    parts[RUN_INPUTS] = part("run inputs", (trajectory, hold, duration, period), dict)
     if integrator == "rk4-events":
         tables = tuple(top.get(k, None) for k in ("plant", "friction", "drive"))
         plant_step = part(
