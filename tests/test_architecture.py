@@ -103,7 +103,7 @@ def test_no_module_imports_itself_back_lazy_imports_included():
     assert cycles(graph) == []
 
 
-def test_reading_a_scenario_imports_no_integrator():
+def test_reading_a_scenario_imports_no_integrator(tmp_path):
     """Loading scenarios with a drive train and a planned trajectory, and making a variant,
     in a fresh interpreter: no module that steps a plant is imported."""
     code = (
@@ -113,9 +113,10 @@ def test_reading_a_scenario_imports_no_integrator():
         "load_scenario('track', {'robot.urdf': 'ur5'})\n"
         "print(json.dumps(sorted(m for m in sys.modules if m.startswith('tdetsm_cli'))))\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    out = subprocess.run(  # from a folder without the sources: the installed package
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path
     )
+    assert out.returncode == 0, out.stderr
     loaded = set(json.loads(out.stdout))
     assert "tdetsm_cli.scenario.scenarios" in loaded and "tdetsm_cli.plant.plantstep" in loaded
     assert loaded & INTEGRATORS == set()

@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from ..control import plugins, registry, sandbox
-from ..control.controllers import gains_for
+from ..control.controllers import CONTROLLERS, gains_for
 from ..errors import PluginError, ScenarioError, SimulationDiverged, UserInputError
 from ..plant import compiled
 from ..scenario.scenarios import Scenario
@@ -94,7 +94,7 @@ def prepare(
         label = controller
         if registry.is_law(controller):  # a Python law of the plug-in protocol
             instance = registry.build(controller, sc)
-        elif plugins.is_builtin(controller):  # the paper's family: compiled in the core
+        elif controller in CONTROLLERS:  # the paper's family: compiled in the core
             if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
                 raise ScenarioError(
                     f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it"
