@@ -317,6 +317,20 @@ def test_2_bench_takes_a_plugin(here):
     assert case["engine"] == "compiled-plant" and case["realtime_factor"] > 0
 
 
+def test_2_a_worker_imports_the_installed_tdetsm_cli_not_one_in_the_folder(tmp_path):
+    """The worker runs as python -P -m: a folder holding a tdetsm_cli of its own (a checkout,
+    beside a non-editable install) is not put on its path, so the plug-in runs on the package
+    the command itself imported.  (An editable install's finder comes before the path anyway:
+    the test bites where the package is installed, as in CI.)"""
+    example = Path(__file__).parents[1] / "docs" / "examples" / "boundary_layer.py"
+    (tmp_path / "tdetsm_cli").mkdir()
+    (tmp_path / "tdetsm_cli" / "__init__.py").write_text('raise ImportError("the wrong one")\n')
+    out = tdetsm("compare", "sim-two", "--duration", "0.3", "--json",
+                 "--controllers", f"tsm,{example}:BoundaryLayerTDE", cwd=tmp_path)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert [r["status"] for r in json.loads(out.stdout)["rows"]] == ["ok", "ok"]
+
+
 def test_3_a_batch_keeps_every_row_when_a_plugin_kills_its_process(here, tmp_path):
     for name in ("hostile.py", "s.toml"):
         (tmp_path / name).write_text((here / name).read_text())

@@ -1,8 +1,8 @@
 """Where a plug-in's code runs: worker processes that it can only harm itself in.
 
 A plug-in is someone else's code.  tdetsm imports it, builds it and steps it only here, in
-worker processes (``python -m tdetsm_cli.control.worker``, worker.py) that the command's own process
-survives:
+worker processes (``python -P -m tdetsm_cli.control.worker``, worker.py) that the command's own
+process survives:
 
 - whatever the plug-in does (raise any exception, ``sys.exit``, ``os._exit``, ``os.abort``, a
   signal, a hang past ``time_limit()``), the run it was in comes back as that run's
@@ -118,8 +118,8 @@ class Worker:
 
     def __init__(self):
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "tdetsm_cli.control.worker"],
+        self.proc = subprocess.Popen(  # -P: the installed tdetsm_cli, not one in the cwd
+            [sys.executable, "-P", "-m", "tdetsm_cli.control.worker"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             env=env,
