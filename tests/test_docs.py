@@ -185,17 +185,15 @@ def test_docs_commands_are_real(doc):
 
 
 def test_every_laws_gain_is_documented_with_its_unit_and_default():
-    """docs/scenarios.md's [control.NAME] table has a row per gain of every law, with the
-    unit and the default the code declares (registry.py)."""
+    """docs/scenarios.md's [control.NAME] table is generated from the laws' declarations
+    (tools/gen_scenario_docs.py): a row per gain of every law, with the unit, the default and
+    the help the code declares."""
     from tdetsm_cli.control import registry
 
-    text = (ROOT / "docs" / "scenarios.md").read_text(encoding="utf-8")
-    rows = {m.group(1): m.group(0) for m in re.finditer(r"^\| `([\w.-]+)` \|.*$", text, re.M)}
-    for name in registry.names():
+    gen = tool("gen_scenario_docs")
+    current = (ROOT / "docs" / "scenarios.md").read_text(encoding="utf-8")
+    assert "<!-- BEGIN law-gains -->" in current
+    assert current == gen.generate(current), "run python tools/gen_scenario_docs.py"
+    for name in registry.names():  # the generator covers every law's every gain
         for g in registry.gains_of(name):
-            row = rows.get(f"{name}.{g.name}")
-            assert row is not None, f"{name}.{g.name} is not in docs/scenarios.md"
-            cells = [c.strip() for c in row.split(" | ")]
-            assert cells[1] == g.unit, (row, g.unit)
-            if g.default is not None:
-                assert cells[2] == f"{g.default:g}", (row, g.default)
+            assert f"| `{name}.{g.name}` | {g.unit} |" in current, (name, g.name)

@@ -129,8 +129,9 @@ GAINS = (
     Gain(
         "k_i",
         "1/s^3",
-        "integral gain k_i of u_0 = qdd_d + K_D e_dot + K_P e + k_i int(e dt), in [0, inf); "
-        "0 = no integral term",
+        "integral gain k_i of u_0 = qdd_d + K_D e_dot + K_P e + k_i int(e dt), in [0, inf); 0 ="
+        " no integral term. Trapezoidal; the integral freezes on a joint whose command is past "
+        "the torque limit. Stable with an exact model iff k_i < K_D K_P.",
         K_I_DEFAULT,
         bounds=(0.0, False, INF, True),
         search=("log", 1.0, 1e5),
@@ -138,8 +139,10 @@ GAINS = (
     Gain(
         "friction_error",
         "1",
-        "the friction feedforward's viscous and Coulomb levels over the scenario's, in "
-        "[0, inf); 0 = no friction model, 1 = the true sliding friction",
+        "the friction feedforward's viscous and Coulomb levels over the scenario's "
+        "(`[friction]`, after `scale`), in [0, inf); 0 = no friction model, 1 = the true "
+        "sliding friction. Feedforward of the reference velocity: friction_error (F_v qd_d + "
+        "F_c tanh(qd_d / w)); no stiction or Stribeck term.",
         FRICTION_ERROR_DEFAULT,
         bounds=(0.0, False, INF, True),
         per_joint=False,
@@ -147,7 +150,8 @@ GAINS = (
     Gain(
         "friction_width",
         "rad/s",
-        "width w of the Coulomb term's tanh(qd_d / w), in (0, inf)",
+        "width w of the Coulomb term's tanh(qd_d / w), in (0, inf); a tenth of the default "
+        "Stribeck velocity.",
         FRICTION_WIDTH_DEFAULT,
         bounds=(0.0, True, INF, True),
         # tuned: a sharper step tracks a reversal better and puts more into the torque's

@@ -192,7 +192,9 @@ GAINS = (
     Gain(
         "adapt",
         "1/(N m rad)",
-        "adaptation gain's scale: Gamma = adapt diag(scale^2), in [0, inf); 0 = no adaptation",
+        "adaptation gain's scale: Gamma = adapt diag(scale^2), in [0, inf); 0 = no adaptation "
+        "(passivity-based computed torque on the initial estimate). The per-parameter scales "
+        "are from the nominal parameters (module docstring).",
         ADAPT_DEFAULT,
         bounds=(0.0, False, INF, True),
         per_joint=False,
@@ -201,7 +203,8 @@ GAINS = (
     Gain(
         "model_error",
         "1",
-        "the initial estimate's link parameters over the URDF's, in (0, inf); 1 = exact",
+        "the initial estimate's link parameters (masses, first moments, rotational inertias) "
+        "over the URDF's, in (0, inf); 1 = exact. The armature is known, not adapted.",
         MODEL_ERROR_DEFAULT,
         bounds=(0.0, True, INF, True),
         per_joint=False,
@@ -209,7 +212,8 @@ GAINS = (
     Gain(
         "friction",
         "1",
-        "1: adapt a viscous and a smoothed Coulomb level per joint too; 0: no friction model",
+        "1: adapt a viscous and a smoothed Coulomb level per joint too (columns qdot_r and "
+        "tanh(qdot_r / w), starting at model_error x `[friction]`'s); 0: no friction model.",
         0.0,
         bounds=(0.0, False, 1.0, False),
         per_joint=False,
@@ -218,7 +222,7 @@ GAINS = (
     Gain(
         "friction_width",
         "rad/s",
-        "width w of the Coulomb column tanh(qdot_r / w), in (0, inf)",
+        "width w of the Coulomb column tanh(qdot_r / w), in (0, inf).",
         FRICTION_WIDTH_DEFAULT,
         bounds=(0.0, True, INF, True),
         # tuned: a sharper step tracks a reversal better and puts more into the torque's

@@ -124,7 +124,7 @@ GAINS = (
         "omega_o",
         "rad/s",
         "Observer bandwidth, the three discrete ESO poles at exp(-omega_o L), in (0, inf]; "
-        "default 10 sqrt(K_P).",
+        "default 10 sqrt(K_P). `inf` is the deadbeat observer.",
         None,
         (0.0, True, INF, False),
         search=("scale", 0.5, 50.0),  # 50 to 5000 rad/s at K_P = 100 (module docstring)
