@@ -149,11 +149,11 @@ def test_on_a_whole_puma_run_the_two_plants_differ_only_as_round_off_grows():
 
 
 def test_drive_over_the_compiled_loop_is_the_closed_loop_bit_for_bit():
-    """The Python driver with the compiled controller object equals _core.run_batch."""
+    """The Python driver with the compiled controller object equals ClosedLoop.run."""
     sc = load_scenario("sim-one", {"run.duration": 2.0})
     p = prepare(sc, "tsm", None)
     closed = p.closed_loop()
-    compiled._core.run_batch([closed], 1)
+    closed.run()
     a = p.finish(closed)
     loop = compiled.loop(sc, p.t, p.reference, p.noise)
     terms, _ = drive(loop, compiled.tde_controller(p.gains), p.reference, None, p.t)

@@ -68,9 +68,14 @@ def payload_shift(rep: dict) -> list[float]:
     return [100.0 * (b / a - 1.0) for a, b in zip(base["rms"], pay["rms"], strict=True)]
 
 
-def bullets(rep: dict) -> str:
+def quoted(rep: dict) -> tuple[str, dict]:
+    """The figures both files quote: Table 5's shift per joint as text, each sweep's best."""
     shift = ", ".join(f"{x:.1f} %" for x in payload_shift(rep))
-    minima = {s["scenario"]: s["best_overall"] for s in rep["sweeps"]}
+    return shift, {s["scenario"]: s["best_overall"] for s in rep["sweeps"]}
+
+
+def bullets(rep: dict) -> str:
+    shift, minima = quoted(rep)
     return (
         f"- **Table 5:** a 2.15 kg payload, gains unchanged, moves the proposed control's PUMA "
         f"errors by {shift} (the paper: 0 %, 0 %, 7 %).\n"
@@ -82,10 +87,6 @@ def bullets(rep: dict) -> str:
 
 def _reproduction() -> dict:
     return json.loads(SHIPPED.read_text(encoding="utf-8"))
-
-
-def _rows(t: dict) -> dict:
-    return {(r["controller"], r["payload"]): r for r in t["rows"]}
 
 
 def experiment_table(t: dict) -> str:
@@ -115,8 +116,7 @@ def experiment_table(t: dict) -> str:
 
 def findings(rep: dict) -> str:
     """The figures docs/experiments.md's list under the tables quotes."""
-    shift = ", ".join(f"{x:.1f} %" for x in payload_shift(rep))
-    minima = {s["scenario"]: s["best_overall"] for s in rep["sweeps"]}
+    shift, minima = quoted(rep)
     return (
         f"- **The payload barely matters:** with a 2.15 kg payload and unchanged gains, the "
         f"proposed control's RMS changes by {shift}. The paper reports 0 %, 0 % and 7 %.\n"

@@ -713,8 +713,7 @@ NB_MODULE(_core, m) {
           "'seconds_per_step'}.");
 
   nb::class_<tdetsm::ClosedLoop>(
-      m, "ClosedLoop",
-      "A Loop closed by the compiled TDEController: run with run_batch.  Keeps both alive.")
+      m, "ClosedLoop", "A Loop closed by the compiled TDEController: run().  Keeps both alive.")
       .def(
           "__init__",
           [](tdetsm::ClosedLoop* self, tdetsm::Loop& loop, Controller& ctrl) {
@@ -729,6 +728,14 @@ NB_MODULE(_core, m) {
           "loop", [](tdetsm::ClosedLoop& c) -> tdetsm::Loop& { return c.loop; },
           nb::rv_policy::reference_internal)
       .def_prop_ro("time_controller", [](const tdetsm::ClosedLoop& c) { return c.time_controller; })
+      .def(
+          "run",
+          [](tdetsm::ClosedLoop& c) {
+            if (c.loop.k != 0) throw nb::value_error("ClosedLoop.run: the run has started already");
+            nb::gil_scoped_release release;  // other threads' runs go on meanwhile
+            c.run();
+          },
+          "Run the loop to its end, the GIL released.")
       .def("terms", [](const tdetsm::ClosedLoop& c) {
         nb::dict d;
         const long K = c.loop.K, n = c.loop.n;
@@ -738,18 +745,6 @@ NB_MODULE(_core, m) {
         d["s"] = out<double>(c.s.data(), K, n);
         return d;
       });
-
-  m.def(
-      "run_batch",
-      [](std::vector<tdetsm::ClosedLoop*> runs, int threads) {
-        if (threads < 1) throw nb::value_error("run_batch: threads: must be >= 1");
-        for (auto* r : runs)
-          if (r->loop.k != 0) throw nb::value_error("run_batch: runs: a run has started already");
-        nb::gil_scoped_release release;
-        tdetsm::run_batch(runs, threads);
-      },
-      "runs"_a, "threads"_a = 1,
-      "Run the closed loops to their ends on `threads` threads, the GIL released.");
 
   m.def(
       "friction_solve",

@@ -219,8 +219,4 @@ int run_periods(Loop& loop, C& c, double* y) {
   return loop.k - k0;
 }
 
-// Run `runs` to their ends on `threads` threads; each thread takes the next run not started.
-// Each run's arithmetic is its own: the numbers do not depend on the grouping or the threads.
-void run_batch(const std::vector<ClosedLoop*>& runs, int threads);
-
 }  // namespace tdetsm

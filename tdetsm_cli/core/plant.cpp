@@ -6,13 +6,11 @@
 // Each function says which Python function it mirrors; the algorithms are documented there.
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <pinocchio/multibody.hpp>
@@ -1065,22 +1063,6 @@ void ClosedLoop::run() {
   ctrl.reset(y);
   Compiled compiled{*this};
   run_periods(loop, compiled, y);
-}
-
-void run_batch(const std::vector<ClosedLoop*>& runs, int threads) {
-  const int count = static_cast<int>(runs.size());
-  std::atomic<int> next{0};
-  auto work = [&]() {
-    for (int i = next++; i < count; i = next++) runs[i]->run();
-  };
-  threads = std::max(1, std::min(threads, count));
-  if (threads == 1) {
-    work();
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (int j = 0; j < threads; ++j) pool.emplace_back(work);
-  for (auto& th : pool) th.join();
 }
 
 }  // namespace tdetsm

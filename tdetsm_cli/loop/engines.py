@@ -89,7 +89,7 @@ def prepare(
     paper's family is the core's compiled law (its gains); a law after the paper (registry)
     or a plug-in spec is built into its object here (a plug-in's options checked before
     anything runs); an object is checked against the controller protocol."""
-    gains = instance = None
+    gains = instance = spec = None  # spec: what errors name, a plug-in (a shipped law: none)
     if isinstance(controller, str):
         label = controller
         if registry.is_law(controller):  # a Python law of the plug-in protocol
@@ -101,12 +101,10 @@ def prepare(
                 )
             gains = gains_for(controller, sc.gains)
         else:
-            instance = plugins.build(plugins.resolve(controller), sc)
-        spec = None if plugins.is_builtin(controller) else label
+            instance, spec = plugins.build(plugins.resolve(controller), sc), label
     else:
         label = str(getattr(controller, "name", type(controller).__name__))
-        instance = plugins.check_protocol(controller, repr(controller), "it")
-        spec = label
+        instance, spec = plugins.check_protocol(controller, repr(controller), "it"), label
     return Prepared(
         sc, label, gains, instance, spec, seed, choose(sc, gains is not None, engine), profile
     )
@@ -208,7 +206,7 @@ def _compiled_runs(runs: list, threads: int):
     def one(p):
         p.start = time.perf_counter()  # its own wall time, from here to its result
         closed = p.closed_loop()
-        compiled._core.run_batch([closed], 1)
+        closed.run()
         return p.finish(closed)
 
     if threads <= 1 or len(runs) <= 1:

@@ -285,7 +285,7 @@ class Prepared:
         return self._finish(loop, terms, t_ctrl)
 
     def finish(self, closed) -> SimulationResult | SimulationDiverged:
-        """The result of a compiled ClosedLoop run by ``_core.run_batch``."""
+        """The result of a compiled ClosedLoop after its ``run()``."""
         terms = closed.terms() if closed.loop.status == 0 else None
         return self._finish(closed.loop, terms, closed.time_controller)
 

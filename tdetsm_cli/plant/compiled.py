@@ -9,7 +9,7 @@ the Python implementation (``eventplant.py``, ``plant.py``'s friction solve, ``s
     measure(q, noise, r) the sensor
     Loop(plant, ...)     the loop around a controller: sense() -> y, actuate(tau) -> tau applied
     TDEController(...)   eq. (13) compiled, a controller of the plug-in protocol
-    ClosedLoop(loop, c)  a Loop closed by the compiled controller; run_batch(runs, threads)
+    ClosedLoop(loop, c)  a Loop closed by the compiled controller; run() (the GIL released)
 
 The extension checks every array it is handed (dtype, C order, shape) and names the argument
 when one is off.  This module lays a scenario out in the arrays the extension takes; the
