@@ -3,16 +3,20 @@
 # joint collection); they come from the pin wheel in the build environment, Eigen's from
 # cmeel-eigen, Boost's from cmeel-boost (a dependency of pin).  Nothing is linked from them.
 cmake_minimum_required(VERSION 3.18)
-project(tdetsm_core LANGUAGES CXX)
+project(tdetsm_core LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
-# -O2 and no -march: the same instructions on every x86-64 machine.  -ffp-contract=off: no
+# -O2 and no -march: the same instructions on every x86-64 machine (C++ and the law's C99).  -ffp-contract=off: no
 # fused multiply-add, so the numbers are the same bit for bit wherever the wheel runs.
 set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+set(CMAKE_C_FLAGS_RELEASE "-O2 -DNDEBUG")
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
 add_compile_options(-ffp-contract=off)
 
 find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
@@ -34,7 +38,8 @@ message(STATUS "Pinocchio, Eigen and Boost headers: ${CMEEL_INCLUDE}")
 
 nanobind_add_module(_core NB_STATIC NOMINSIZE  # NOMINSIZE: -O2, not nanobind's default -Os
   tdetsm_cli/core/bindings.cpp
-  tdetsm_cli/core/plant.cpp)
+  tdetsm_cli/core/plant.cpp
+  tdetsm_cli/core/law/td_law.c)  # the law `tdetsm export` writes out: the same file
 target_include_directories(_core SYSTEM PRIVATE "${CMEEL_INCLUDE}" "${CMEEL_INCLUDE}/eigen3")
 # the compile definitions Pinocchio's CMake config exports
 target_compile_definitions(_core PRIVATE

@@ -41,12 +41,17 @@ def test_the_core_is_the_installed_extension():
 
 
 def test_controller_and_friction_headers_include_no_dynamics():
-    """The model-free boundary in C++: the controller (and the friction law it never sees)
-    include only the standard library and each other; the interface and the bindings name no
+    """The model-free boundary in C++ and C: the controller (and the friction law it never
+    sees) include only the standard library and each other; the interface and the bindings name no
     dynamics library either (Pinocchio is behind core.hpp's Plant, in plant.cpp alone)."""
+    allowed = {"cmath", "vector", "controller.hpp", "law/td_law.h"}
     for name in ("controller.hpp", "friction.hpp"):
         includes = re.findall(r'#include\s*[<"]([^>"]+)[>"]', (CORE / name).read_text())
-        assert set(includes) <= {"cmath", "vector", "controller.hpp"}, (name, includes)
+        assert set(includes) <= allowed, (name, includes)
+    # the law itself (law/, the C99 that `tdetsm export` writes out): the C library and itself
+    for name in ("td_law.h", "td_law.c", "td_config.h"):
+        includes = re.findall(r'#include\s*[<"]([^>"]+)[>"]', (CORE / "law" / name).read_text())
+        assert set(includes) <= {"math.h", "td_law.h", "td_config.h"}, (name, includes)
     for name in ("core.hpp", "bindings.cpp"):
         includes = re.findall(r'#include\s*[<"]([^>"]+)[>"]', (CORE / name).read_text())
         assert not [i for i in includes if "pinocchio" in i or "Eigen" in i], (name, includes)

@@ -9,6 +9,8 @@
 
 namespace tdetsm {
 
+inline double sgn(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : x); }  // np.sign
+
 // The convex fallback's tolerance, relative to the step's impulse scale (the largest of
 // |M v_free| and h F_s): where round-off leaves every assignment of modes inconsistent by a
 // hair (a joint at the very edge of sticking: its stuck impulse over its bound, its sliding
