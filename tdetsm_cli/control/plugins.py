@@ -38,6 +38,9 @@ Specs (``--controller``, ``control.controllers``, a batch file's ``controllers``
     tsm, hsia, ...          the built-in family (controllers.py)
     NAME                    registered by an installed package under the entry-point group
                             ``tdetsm.controllers`` (``NAME = "package.module:Class"``)
+    DIR, DIR/law.c          a law exported as C (``tdetsm export``), compiled with the
+                            system's C compiler when it is named (control/foreign.py)
+    path/to/law.fmu         an FMI 2.0 co-simulation FMU of a controller (control/foreign.py)
     path/to/file.py:Class   a class in a Python file (the path as given, from the working folder;
                             its folder goes on sys.path, so it imports the modules beside it)
     package.module:Class    a class in an importable module
@@ -68,9 +71,13 @@ from typing import Any
 import numpy as np
 
 from ..errors import PluginError, PluginSpecError, ScenarioError
+from . import foreign
 from .sandbox import describe
 
 ENTRY_POINT_GROUP = "tdetsm.controllers"
+# step's inputs, in the protocol's order: an exported law's golden vectors and an FMU's
+# variables are named and ordered after them (export/golden.py, control/foreign.py)
+STEP_INPUTS = ("y", "q_d", "qd_d", "qdd_d", "tau_prev")
 # logged where a controller has them (the C++ driver, Loop.drive, reads this tuple): the TDE
 # terms of Figs. 3-4, and K, an adaptive law's switching gain K(t) (asmc)
 TERMS = ("n_hat", "injection", "correction", "s", "K")
@@ -148,6 +155,8 @@ def check_spec(spec: str) -> str:
     file) is let through; the worker checks it is a class before calling it."""
     if is_builtin(spec):
         return spec
+    if foreign.kind(spec):
+        return foreign.check(spec)
     where, attr = _form(spec)
     if _is_file(where):
         path = Path(where)
@@ -217,6 +226,8 @@ def resolve(spec: str) -> Plugin:
 
 @cache
 def _resolve(spec: str, folder: str) -> Plugin:
+    if foreign.kind(spec):
+        return Plugin(spec, foreign.factory(spec))
     where, attr = _form(spec)
     module = _load_file(spec, where) if _is_file(where) else _import(spec, where)
     factory = getattr(module, attr, None)
@@ -392,6 +403,8 @@ def with_estimate(ctrl, sc) -> Any:
 
     if takes_estimate(ctrl):
         return Estimated(ctrl, Maker.of(sc))
+    if getattr(ctrl, "estimates_itself", False):  # an exported law, an FMU: inside its code
+        return ctrl
     if not sc.estimator.is_difference:
         raise ScenarioError(
             f"{sc.file}: estimator.kind = {sc.estimator.kind!r}: the controller's "

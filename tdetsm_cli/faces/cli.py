@@ -515,6 +515,106 @@ def run(scenario, controller, out, as_json, **opts):
         _say(f"saved: {out}/run.npz, summary.csv, run.json{again}")
 
 
+def _targets() -> dict[str, str]:
+    from ..export.targets import TARGETS  # the standard library only: --help stays light
+
+    return {k: t.help for k, t in TARGETS.items()}
+
+
+@cli.command("export", short_help="Write a tuned law as C99, for a microcontroller, or an FMU.")
+@click.argument("scenario", required=False, shell_complete=complete_scenario)
+@click.option(
+    "--controller",
+    "-c",
+    help="A law of the compiled family (tdetsm list: the paper's) "
+    "(default: the saved run's with --from, else tsm).",
+)
+@click.option(
+    "--target",
+    type=click.Choice(list(_targets())),
+    default="c99",
+    show_default=True,
+    help="; ".join(f"{k}: {v}" for k, v in _targets().items()) + ".",
+)
+@click.option(
+    "--out",
+    "-o",
+    "out",
+    required=True,
+    type=click.Path(),
+    help="The folder to write (new or empty).",
+)
+@click.option("--float", "single", is_flag=True, help="Single precision (float), not double.")
+@click.option(
+    "--from",
+    "run_folder",
+    type=click.Path(),
+    help="Golden vectors from this saved run (`tdetsm run --out`), its scenario and "
+    "controller; without it, export makes a run of SCENARIO.",
+)
+@click.option("--force", is_flag=True, help="Replace what the output folder holds.")
+@scenario_options
+def export_cmd(scenario, controller, target, out, single, run_folder, force, as_json, **opts):
+    """Export a law at a scenario's gains and period as dependency-free C99 (td_law.c, the
+    code the simulator runs, and law.c, its API with the gains), golden vectors from a run
+    and a test that replays them (make test in the folder); for a Cortex-M4F or M7 run under
+    qemu-system-arm, or as an FMI 2.0 co-simulation FMU.  docs/export.md has the API.
+
+    Example: tdetsm export puma --controller tsm --target c99 -o law && make -C law test
+    """
+    from ..export import check_controller, check_folder, export
+    from ..scenario.scenarios import load_scenario
+
+    settings = opts.pop("settings")
+    values, origin = _with_settings(*_overrides(**opts), settings)
+    if run_folder is not None and (scenario is not None or values):
+        raise UserInputError(
+            "--from: the saved run's scenario is the one exported: give no SCENARIO or "
+            "overrides with it"
+        )
+    if run_folder is None and scenario is None:
+        raise UserInputError("SCENARIO: missing: give a scenario, or --from a saved run")
+    if controller is not None:
+        check_controller(controller)
+    check_folder(out, force)  # before a run is made
+    sc = None if scenario is None else load_scenario(scenario, values, origin)
+    if sc is not None and controller is None:
+        controller = "tsm"
+    done = export(
+        sc,
+        controller,
+        out,
+        target=target,
+        precision="float" if single else "double",
+        run=run_folder,
+        force=force,
+    )
+    rep = {
+        "folder": str(done.folder),
+        "target": done.target,
+        "controller": done.controller,
+        "precision": done.precision,
+        "joints": done.n,
+        "period_s": done.period,
+        "files": list(done.files),
+        "golden_samples": done.samples,
+        "golden_source": done.source,
+    }
+    if as_json:
+        _say_json(rep)
+        return
+    _say(
+        f"{done.controller} for {done.target} in {done.precision}, {done.n} joints, "
+        f"L = {done.period!r} s: {out}/"
+    )
+    _say(f"  {', '.join(done.files)}")
+    _say(f"  golden vectors: {done.samples} samples from {done.source}")
+    if done.target == "fmu":
+        _say(f"  the FMU: {out}/{next(f for f in done.files if f.endswith('.fmu'))}")
+    else:
+        _say(f"  replay them: make -C {out} test")
+
+
 @cli.command("batch", short_help="Run a batch file: scenarios x controllers x grid x seeds.")
 @click.argument("file", type=click.Path(dir_okay=False))
 @click.option(

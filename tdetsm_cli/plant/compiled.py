@@ -27,6 +27,7 @@ TERM_KINDS: dict[str, int] = _core.TERM_KINDS
 TERM_SLOTS: dict[str, dict[str, str]] = _core.TERM_SLOTS
 STATUS: dict[int, str] = _core.STATUS
 MAXJ: int = _core.MAXJ
+ESTIMATOR_KINDS: dict[str, int] = _core.ESTIMATOR_KINDS  # the law's codes (td_law.h)
 
 
 def supports(robot) -> str | None:
@@ -174,24 +175,49 @@ def loop(
     )
 
 
-def tde_controller(gains) -> _core.TDEController:
-    """The compiled eq. (13) controller of a member's gains (``controllers.gains_for``), with
-    its estimator (the kind's code from the core, its coefficients laid out (3, n))."""
+def law_fields(gains) -> dict:
+    """The fields of the C law's state (core/law/td_law.h: td_gains and td_estimator) for a
+    member's gains (``controllers.gains_for``), decided here once for the core and for
+    ``tdetsm export``: per joint m_bar, k_p, k_d, beta, gamma (n,); L; lpf_cutoff (< 0:
+    none); the estimator's code (the core's ESTIMATOR_KINDS), its coefficients (3, n) and,
+    with the torque as its input, 1 / M_bar (n,) (else None)."""
     est = gains.estimator
-    extra: dict = {}
+    kind, k, b = 0, np.zeros((3, len(gains.m_bar))), None
     if est is not None and not est.is_difference:
-        extra["estimator"] = _core.ESTIMATOR_KINDS[est.kind]
-        extra["estimator_k"] = _f(est.coefficients(float(gains.period)))
+        kind = ESTIMATOR_KINDS[est.kind]
+        k = _f(est.coefficients(float(gains.period)))
         if est.params.get("input") == "torque":
-            extra["inverse_m_bar"] = _f(1.0 / np.asarray(gains.m_bar, dtype=float))
+            b = _f(1.0 / np.asarray(gains.m_bar, dtype=float))
+    return {
+        "m_bar": _f(gains.m_bar),
+        "k_p": _f(gains.k_p),
+        "k_d": _f(gains.k_d),
+        "beta": _f(gains.beta),
+        "gamma": _f(gains.gamma),
+        "L": float(gains.period),
+        "lpf_cutoff": -1.0 if gains.lpf_cutoff is None else float(gains.lpf_cutoff),
+        "estimator": kind,
+        "estimator_k": k,
+        "inverse_m_bar": b,
+    }
+
+
+def tde_controller(gains) -> _core.TDEController:
+    """The compiled eq. (13) controller of a member's gains (``law_fields``)."""
+    f = law_fields(gains)
+    extra: dict = {}
+    if f["estimator"]:
+        extra["estimator"], extra["estimator_k"] = f["estimator"], f["estimator_k"]
+    if f["inverse_m_bar"] is not None:
+        extra["inverse_m_bar"] = f["inverse_m_bar"]
     return _core.TDEController(
-        _f(gains.m_bar),
-        _f(gains.k_p),
-        _f(gains.k_d),
-        _f(gains.beta),
-        _f(gains.gamma),
-        float(gains.period),
-        None if gains.lpf_cutoff is None else float(gains.lpf_cutoff),
+        f["m_bar"],
+        f["k_p"],
+        f["k_d"],
+        f["beta"],
+        f["gamma"],
+        f["L"],
+        None if f["lpf_cutoff"] < 0 else f["lpf_cutoff"],
         **extra,
     )
 
