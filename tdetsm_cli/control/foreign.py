@@ -64,11 +64,38 @@ def check(spec: str) -> str:
     return spec
 
 
+def fits(spec: str, sc) -> None:
+    """A ScenarioError unless the law's joint count and period are the scenario's, read from
+    its files (law.h, td_config.h; the FMU's description) without running any of its code."""
+    from ..errors import ScenarioError
+
+    if kind(spec) == "c":
+        n, period, single = c_shape(_folder(spec))
+        what = "exported"
+    else:
+        ports = fmu_ports(spec)
+        n, period, single = ports[0], ports[5], False
+        what = "the FMU is made"
+    if n != sc.n:
+        raise ScenarioError(
+            f"{sc.file}: controller {printable(spec)}: {what} for {n} joints; the scenario has "
+            f"{sc.n}"
+        )
+    wanted = float(np.float32(sc.gains.period)) if single else float(sc.gains.period)
+    if period is not None and period != wanted:
+        raise ScenarioError(
+            f"{sc.file}: control.period = {sc.gains.period!r} s: controller {printable(spec)} "
+            f"is {what} for a period of {period!r} s"
+        )
+
+
 def factory(spec: str) -> type:
     """The class a run builds its controller from: ``Class(n, period)``."""
     if kind(spec) == "c":
-        lib = str(library(_folder(spec)))
-        return type("ExportedLaw", (ExportedLaw,), {"SPEC": spec, "LIBRARY": lib})
+        folder = _folder(spec)
+        lib = str(library(folder))
+        shape = c_shape(folder)
+        return type("ExportedLaw", (ExportedLaw,), {"SPEC": spec, "LIBRARY": lib, "SHAPE": shape})
     return type("FmuLaw", (FmuLaw,), {"SPEC": spec, "PORTS": fmu_ports(spec)})
 
 
@@ -87,6 +114,31 @@ def _folder(spec: str) -> Path:
             f"{', '.join(missing)}: the folder `tdetsm export` writes)"
         )
     return folder
+
+
+def c_shape(folder: Path) -> tuple[int, float, bool]:
+    """(LAW_N, LAW_PERIOD, whether TD_FLOAT) of an exported law, read from law.h and
+    td_config.h as export writes them."""
+    import re
+
+    law_h = (folder / "law.h").read_text(encoding="utf-8", errors="replace")
+    config = (folder / "td_config.h").read_text(encoding="utf-8", errors="replace")
+    found = {}
+    for name, text, pattern in (
+        ("LAW_N", law_h, r"([0-9]+)"),
+        ("LAW_PERIOD", law_h, r"([0-9.eE+-]+)f?"),
+        ("TD_FLOAT", config, r"([01])"),
+    ):
+        m = re.search(rf"^#define {name} {pattern}\b", text, re.MULTILINE)
+        if m is None:
+            raise PluginSpecError(
+                f"controller {printable(str(folder))}: {name}: not defined as a number (in "
+                f"{'td_config.h' if name == 'TD_FLOAT' else 'law.h'}, as export writes it)"
+            )
+        found[name] = m.group(1)
+    single = found["TD_FLOAT"] == "1"
+    period = float(found["LAW_PERIOD"])
+    return int(found["LAW_N"]), float(np.float32(period)) if single else period, single
 
 
 def compiler() -> list[str]:
@@ -136,21 +188,13 @@ class ExportedLaw:
 
     SPEC = ""
     LIBRARY = ""
+    SHAPE: tuple = ()  # c_shape: (LAW_N, LAW_PERIOD, TD_FLOAT), checked by fits() before
     estimates_itself = True
 
     def __init__(self, n: int, period: float):
         lib = ctypes.CDLL(self.LIBRARY)
         lib.td_shim_size.restype = ctypes.c_size_t
-        lib.td_shim_period.restype = ctypes.c_double
-        law_n, law_period, single = lib.td_shim_n(), lib.td_shim_period(), lib.td_shim_float()
-        self.dtype = np.float32 if single else np.float64
-        if law_n != n:
-            raise ValueError(f"exported for {law_n} joints; the scenario has {n}")
-        if law_period != float(self.dtype(period)):
-            raise ValueError(
-                f"exported for a period of {law_period!r} s; the scenario's control period "
-                f"is {period!r} s (control.period)"
-            )
+        self.dtype = np.float32 if self.SHAPE[2] else np.float64
         self.n, self._lib = n, lib
         self._state = ctypes.create_string_buffer(lib.td_shim_size())
         self._in = np.zeros((5, n), dtype=self.dtype)
@@ -193,7 +237,8 @@ def _fmpy():
 @cache
 def fmu_ports(spec: str) -> tuple:
     """(n, {input name: value references per joint}, torque value references, GUID, model
-    identifier) of an FMU, its variables matched to the protocol (module docstring)."""
+    identifier, its DefaultExperiment's stepSize or None) of an FMU, its variables matched
+    to the protocol (module docstring)."""
     from .plugins import STEP_INPUTS
 
     path = Path(spec)
@@ -240,7 +285,9 @@ def fmu_ports(spec: str) -> tuple:
             )
     refs = {name: [found[name][j] for j in range(1, n + 1)] for name in found}
     tau = refs.pop("tau")
-    return n, refs, tau, md.guid, md.coSimulation.modelIdentifier
+    step = md.defaultExperiment.stepSize if md.defaultExperiment else None
+    period = None if step is None else float(step)
+    return n, refs, tau, md.guid, md.coSimulation.modelIdentifier, period
 
 
 def _indexed(name: str) -> tuple[str, int | None]:
@@ -261,9 +308,7 @@ class FmuLaw:
         fmpy = _fmpy()
         from fmpy.fmi2 import FMU2Slave
 
-        law_n, self._refs, self._tau_refs, guid, identifier = self.PORTS
-        if law_n != n:
-            raise ValueError(f"the FMU has {law_n} torques; the scenario has {n} joints")
+        _, self._refs, self._tau_refs, guid, identifier, _ = self.PORTS  # fits() checked n
         self.n, self.period = n, float(period)
         self._dir = fmpy.extract(self.SPEC)
         self._fmu = FMU2Slave(

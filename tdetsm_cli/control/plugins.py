@@ -338,6 +338,8 @@ def _info(spec: str, folder: str) -> dict:
 def arguments(spec: str, taken: dict, sc) -> dict:
     """The keyword arguments a plug-in is built with on a scenario (module docstring), from
     what it takes (``signature``); ScenarioError naming control.options.KEY otherwise."""
+    if foreign.kind(spec):
+        foreign.fits(spec, sc)
     gains = sc.gains
     offered = {
         "n": sc.n,

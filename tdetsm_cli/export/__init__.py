@@ -120,14 +120,19 @@ def export(
         raise UserInputError(f"precision {precision!r}: one of {', '.join(csource.PRECISIONS)}")
     check_controller(controller)
     out = check_folder(folder, force)
-    records, source = _records(sc, controller, run)
     fields = _fields(sc, controller)
+    why = golden.float_unbounded(fields) if precision == "float" else None
+    if why:
+        raise UserInputError(f"--float: {why}; export it in double")
+    if target == "fmu":
+        from . import fmu
+
+        fmu.platform_folder()  # a computer it can build the binary for, before the run
+    records, source = _records(sc, controller, run)
     files = law_files(sc, controller, fields, precision, TARGETS[target].name)
     tol_d, tol_f = golden.tolerances(fields, records["y"], records["tau"])
     files["golden.bin"] = golden.encode(records, tol_d, tol_f)
     if target == "fmu":
-        from . import fmu
-
         files = fmu.package(files, sc, controller, header_lines(sc, controller, precision))
     files["law.json"] = _manifest(sc, controller, target, precision, fields, records, source, files)
     _write_folder(out, files)
@@ -145,13 +150,10 @@ def export(
 
 
 def _fields(sc, controller: str) -> dict:
-    from ..control.controllers import gains_for
+    from ..loop.engines import family_gains
     from ..plant import compiled
 
-    try:
-        return compiled.law_fields(gains_for(controller, sc.gains))
-    except ValueError as exc:  # tsm-lpf without a cut-off
-        raise UserInputError(f"{sc.file}: {exc}") from None
+    return compiled.law_fields(family_gains(sc, controller))
 
 
 def header_lines(sc, controller: str, precision: str) -> list[str]:
@@ -189,7 +191,7 @@ def _records(sc, controller: str, run) -> tuple[dict, str]:
     """The golden vectors' fields (golden.FIELDS -> (K, n)) and where they come from."""
     import numpy as np
 
-    from ..control.controllers import gains_for
+    from ..loop.engines import family_gains
     from ..plant import compiled
 
     if run is None:
@@ -212,7 +214,7 @@ def _records(sc, controller: str, run) -> tuple[dict, str]:
         what = f"--from: {printable(str(run))}"
     tau_applied = np.asarray(a["tau"], dtype=float)
     tau, _, _ = compiled.controller_steps(
-        gains_for(controller, sc.gains), a["y"], a["q_des"], a["qd_des"], a["qdd_des"], tau_applied
+        family_gains(sc, controller), a["y"], a["q_des"], a["qd_des"], a["qdd_des"], tau_applied
     )
     if not np.array_equal(tau, a["tau_cmd"]):  # the law replayed is not the run's law
         raise UserInputError(

@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import io
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -39,8 +40,14 @@ MEANING = {
 
 
 def platform_folder() -> str:
-    """FMI 2.0's name for this computer's binaries; UserInputError where none is made."""
+    """FMI 2.0's name for this computer's binaries; UserInputError where none can be made
+    (another platform, or no C compiler to make it with)."""
     if sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64"):
+        cc = compiler()
+        if shutil.which(cc[0]) is None:
+            raise UserInputError(
+                f"--target fmu: no C compiler {cc[0]} ($CC or cc) to build the FMU's binary"
+            )
         return "linux64"
     raise UserInputError(
         f"--target fmu: builds its binary for linux64 only, not {sys.platform} "

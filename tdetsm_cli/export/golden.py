@@ -45,6 +45,20 @@ FLOAT_EPS = float(np.finfo(np.float32).eps)
 RELATIVE_DOUBLE = 1e-12  # of a joint's largest torque (module docstring)
 
 
+def float_unbounded(fields: dict) -> str | None:
+    """Why a law's replay in float has no bound against the run in double (None: it has).
+    Levant's differentiator switches on the sign of its own error ([L3]): float's rounding
+    flips it where double's does not, and the states then follow another path."""
+    from ..plant.compiled import ESTIMATOR_KINDS
+
+    if fields["estimator"] == ESTIMATOR_KINDS["levant"]:
+        return (
+            "the levant estimator switches on a sign, which float's rounding flips where "
+            "double's does not: its replay in float has no bound against the run"
+        )
+    return None
+
+
 def tolerances(fields: dict, y: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(double, float) per-joint tolerances in N m (module docstring) of a law of ``fields``
     (compiled.law_fields) over measurements ``y`` and torques ``tau`` (K, n)."""

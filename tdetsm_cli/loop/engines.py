@@ -39,6 +39,17 @@ ENGINES = ("auto", "compiled", "compiled-plant", "python")
 _noted: set = set()
 
 
+def family_gains(sc, controller: str):
+    """The gains a member of the paper's family runs with on ``sc``: its own special case of
+    the scenario's (controllers.gains_for) and the scenario's estimator.  The compiled run,
+    bench and ``tdetsm export`` take them from here."""
+    if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
+        raise ScenarioError(
+            f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it"
+        )
+    return replace(gains_for(controller, sc.gains), estimator=sc.estimator)
+
+
 def why_not_compiled(sc) -> str | None:
     """Why the compiled plant cannot run this scenario (None when it can)."""
     if sc.integrator != "rk4-events":
@@ -109,11 +120,7 @@ def prepare(
         if registry.is_law(controller):  # a Python law of the plug-in protocol
             instance = registry.build(controller, sc)
         elif controller in CONTROLLERS:  # the paper's family: compiled in the core
-            if controller == "tsm-lpf" and sc.gains.lpf_cutoff is None:
-                raise ScenarioError(
-                    f"{sc.path}: control.lpf_cutoff: missing: the tsm-lpf controller needs it"
-                )
-            gains = replace(gains_for(controller, sc.gains), estimator=sc.estimator)
+            gains = family_gains(sc, controller)
         else:
             instance, spec = plugins.build(plugins.resolve(controller), sc), label
     else:

@@ -13,10 +13,8 @@ from __future__ import annotations
 
 import statistics
 import time
-from dataclasses import replace
 
 from ..control import plugins, registry
-from ..control.controllers import gains_for
 from ..control.estimators import KINDS
 from ..loop import engines
 from ..loop.engines import simulate, simulate_batch
@@ -76,7 +74,7 @@ def single_case(
     if fast and plugins.is_builtin(controller) and not registry.is_law(controller):
         # the compiled controller alone, over this
         # run's measurements (a law after the paper is Python: its time in step is measured)
-        g = replace(gains_for(controller, sc.gains), estimator=sc.estimator)
+        g = engines.family_gains(sc, controller)
         per_step = compiled.controller_steps(g, res.y, res.q_des, res.qd_des, res.qdd_des, res.tau)[
             2
         ]
