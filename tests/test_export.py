@@ -26,8 +26,8 @@ from tdetsm_cli.export.targets import TARGETS
 from tdetsm_cli.loop.engines import simulate
 from tdetsm_cli.scenario.scenarios import load_scenario
 
-CC = shutil.which("cc") or shutil.which("gcc")
-needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (cc) on this machine")
+CC = shutil.which("cc") and shutil.which("make")
+needs_cc = pytest.mark.skipif(not CC, reason="no C compiler (cc) or make on this machine")
 try:
     import fmpy  # noqa: F401
 
@@ -35,7 +35,7 @@ try:
 except ImportError:
     FMPY = False
 needs_fmpy = pytest.mark.skipif(not FMPY, reason="fmpy is not installed (pip install fmpy)")
-ARM = shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm")
+ARM = CC and shutil.which("arm-none-eabi-gcc") and shutil.which("qemu-system-arm")
 needs_arm = pytest.mark.skipif(
     not ARM,
     reason="no arm-none-eabi-gcc or qemu-system-arm (apt-get install gcc-arm-none-eabi "
@@ -301,8 +301,8 @@ def test_a_missing_scenario_or_a_full_folder_is_refused(tmp_path):
 
 def test_a_bad_law_c_names_the_compiler_error(tmp_path, exported):
     """A folder whose law.c no longer compiles: the compiler's first error, exit 2."""
-    if CC is None:
-        pytest.skip("no C compiler (cc) on this machine")
+    if not CC:
+        pytest.skip("no C compiler (cc) or make on this machine")
     broken = tmp_path / "broken"
     shutil.copytree(exported.folder, broken)
     (broken / "law.c").write_text((broken / "law.c").read_text() + "\nnot C at all\n")
@@ -328,3 +328,18 @@ def test_the_law_runs_on_an_emulated_cortex_m(tmp_path, target, precision):
 def test_user_error_wording_names_the_option():
     with pytest.raises(UserInputError, match="--target"):
         export(load_scenario("puma"), "tsm", "/nonexistent/x", target="avr")
+
+
+def test_compiled_code_enters_the_league_as_given_where_it_fits(exported):
+    """league -c DIR: an exported law is a row at its own gains ("as given"), not tuned, on the
+    entries whose arm and period it fits (puma's), and absent from the others (sim-two's)."""
+    from tdetsm_cli.studies import league
+
+    suite = league.adhoc_suite(["puma", "sim-two"], 2)
+    spec = str(exported.folder)
+    tuned, reports = league.tune_plugins(suite, [spec], 8, None, "", 1)
+    assert reports == [] and tuned and all(v == {} for v in tuned.values())
+    rows = {e.scenario: league.members(e, tuned) for e in suite.entries}
+    puma_rows = [m for m in rows["puma"] if m.controller == spec]
+    assert [m.gains for m in puma_rows] == ["as given"]
+    assert not [m for m in rows["sim-two"] if m.controller == spec]

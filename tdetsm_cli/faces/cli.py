@@ -1035,7 +1035,8 @@ def tune_cmd(
     "plugins",
     multiple=True,
     help="A plug-in FILE.py:Class to tune (same budget and method as the built-ins) and "
-    "place in every table; repeatable.",
+    "place in every table; or compiled code, an exported law's folder or an FMU, placed at "
+    "its own gains on the scenarios it fits (marked as such); repeatable.",
 )
 @click.option(
     "--tunable",
@@ -1071,6 +1072,7 @@ def league_cmd(
 
     Example: tdetsm league --suite hardware; tdetsm league -c my_law.py:MyLaw --json
     """
+    from ..control import foreign
     from ..control.registry import names as builtin_names
     from ..studies import lawtune, league, studies
     from . import report
@@ -1102,7 +1104,10 @@ def league_cmd(
                 f"--controller {spec}: a built-in is in the league already; --controller is "
                 "for a plug-in FILE.py:Class"
             )
-        lawtune.check_plugin(chosen.entries[0].gains, spec, tunable, where)
+        if foreign.kind(spec):  # compiled code at its own gains: nothing to tune
+            check_controller(spec, "--controller")
+        else:
+            lawtune.check_plugin(chosen.entries[0].gains, spec, tunable, where)
     with _busy(as_json, "running the league ..."):
         rep = league.league(
             chosen,

@@ -11,7 +11,9 @@ scenario's ``[league.NAME]``, written by benchmarks/tune_laws.py with lawtune.py
 one budget, one optimizer, one set of limits), plus the proposed law (13) at the paper's
 gains, the reference every figure is normalized by; and any plug-in given, tuned on the
 spot by the same method and budget (``plugins``).  A law without [league.NAME] on a
-scenario runs at the scenario's gains and is marked "untuned".
+scenario runs at the scenario's gains and is marked "untuned".  Compiled code given as a
+plug-in (an exported law's folder, an FMU: control/foreign.py) has no gains to tune: it runs
+at its own, marked "as given", on the entries whose joint count and period it fits.
 
 **Plants.**  Plant k (k = 1..N) of an entry draws every key of the box from k and the key
 alone (batchfile's draws: common random numbers), and its sensor seed is k: every law meets
@@ -38,8 +40,8 @@ plant): the gains were tuned within them on the nominal plant, and the count sho
 that holds on the others.
 
 Nothing is printed as a verdict that is not fair: every row says its gains ("tuned",
-"paper", "untuned").  The same suite, N and plug-ins give the same report bit for bit on any
-number of workers (each run's arithmetic is its own; the plug-ins' tuning is
+"paper", "untuned", "as given").  The same suite, N and plug-ins give the same report bit
+for bit on any number of workers (each run's arithmetic is its own; the plug-ins' tuning is
 deterministic).
 """
 
@@ -249,7 +251,7 @@ class Member:
 
     controller: str
     key: str
-    gains: str  # "tuned", "paper", "untuned"
+    gains: str  # "tuned", "paper", "untuned", "as given" (compiled code: its own)
     overrides: dict = field(default_factory=dict)
 
 
@@ -258,6 +260,9 @@ def members(entry: Entry, tuned_plugins: dict[tuple[str, str], dict]) -> list[Me
     A built-in tuned on the spot (``tuned_plugins``, with an estimator: ``league``) has those
     gains; one that takes no estimator sits out where the entry sets one."""
     base = load_scenario(entry.scenario, entry.set)
+    from ..control import foreign
+    from ..errors import ScenarioError
+
     gains = load_scenario(entry.gains)
     out = [Member(REFERENCE, REFERENCE_KEY, "paper")]
     for law in registry.names():
@@ -271,7 +276,15 @@ def members(entry: Entry, tuned_plugins: dict[tuple[str, str], dict]) -> list[Me
         tuned = gains.league.get(law)
         out.append(Member(law, law, "tuned" if tuned is not None else "untuned", dict(tuned or {})))
     for (spec, where), over in tuned_plugins.items():
-        if where == entry.gains and spec not in registry.names():
+        if where != entry.gains or spec in registry.names():
+            continue
+        if foreign.kind(spec):  # an exported law or an FMU: where its arm and period fit
+            try:
+                foreign.fits(spec, base)
+            except ScenarioError:
+                continue
+            out.append(Member(spec, spec, "as given"))
+        else:
             out.append(Member(spec, spec, "tuned", dict(over)))
     return out
 
@@ -343,10 +356,16 @@ def tune_plugins(
     """Each plug-in (or built-in law) tuned by lawtune (the built-ins' method and budget) on
     every scenario whose gains the suite's entries use, with ``overrides`` (an estimator):
     (spec, gains scenario) -> overrides, and the reports."""
+    from ..control import foreign
     from .lawtune import tune_law
 
-    out, reports = {}, []
+    out: dict[tuple[str, str], dict] = {}
+    reports: list[dict] = []
     for spec in plugins:
+        if foreign.kind(spec):  # compiled code: its own gains, nothing to tune (members)
+            for gains in dict.fromkeys(e.gains for e in suite.entries):
+                out[(spec, gains)] = {}
+            continue
         for gains in dict.fromkeys(e.gains for e in suite.entries):
             if spec == "tsm-lpf" and load_scenario(gains).gains.lpf_cutoff is None:
                 continue  # it has no cut-off there: it is not in that entry's rows
@@ -547,7 +566,7 @@ def _label(member: Member) -> str:
     if member.key == REFERENCE_KEY:
         return registry.LABELS[REFERENCE] + ", paper's gains"
     base = registry.LABELS.get(member.controller, member.controller.rpartition(":")[2])
-    return base + (" (untuned)" if member.gains == "untuned" else "")
+    return base + (f" ({member.gains})" if member.gains in ("untuned", "as given") else "")
 
 
 def _family(name: str) -> str:
