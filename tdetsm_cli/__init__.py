@@ -25,10 +25,13 @@ _LAZY = {
     "run_controllers": "loop.engines",
     "simulate": "loop.engines",
     "simulate_batch": "loop.engines",
+    "Exported": "export",
+    "export_law": "export",
 }
 
 __all__ = [
     "CONTROLLERS",
+    "Exported",
     "Gains",
     "Robot",
     "RobotError",
@@ -39,6 +42,7 @@ __all__ = [
     "TDEController",
     "TdetsmError",
     "UserInputError",
+    "export_law",
     "known_robots",
     "list_scenarios",
     "load_robot",

@@ -21,7 +21,7 @@ from test_cli import tdetsm
 
 from tdetsm_cli.control.foreign import FmuLaw, factory, fmu_ports
 from tdetsm_cli.errors import PluginSpecError, UserInputError
-from tdetsm_cli.export import export, golden
+from tdetsm_cli.export import export_law, golden
 from tdetsm_cli.export.targets import TARGETS
 from tdetsm_cli.loop.engines import simulate
 from tdetsm_cli.scenario.scenarios import load_scenario
@@ -56,7 +56,7 @@ def builtin(puma):
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory, puma):
     """puma's proposed law exported in double, golden vectors from a whole run."""
-    return export(puma, "tsm", tmp_path_factory.mktemp("x") / "law")
+    return export_law(puma, "tsm", tmp_path_factory.mktemp("x") / "law")
 
 
 def make_test(folder: Path, timeout: float = 300.0) -> subprocess.CompletedProcess:
@@ -134,7 +134,7 @@ def test_every_member_and_estimator_exports_to_the_bit(tmp_path, controller, set
     """Each member of the family and each estimator: the exported law run in the simulator is
     the built-in one, bit for bit (2 s of puma)."""
     sc = load_scenario("puma", {"run.duration": 2.0, **settings})
-    done = export(sc, controller, tmp_path / "law")
+    done = export_law(sc, controller, tmp_path / "law")
     a, b = simulate(sc, controller), simulate(sc, str(done.folder))
     assert np.array_equal(a.tau_cmd, b.tau_cmd)
 
@@ -144,7 +144,7 @@ def test_float_replays_within_its_stated_bound(tmp_path):
     """In float the replay differs from the run (it is float: not zero) and stays within the
     bound golden.py states; its closed loop tracks as well as double's to 10 %."""
     sc = load_scenario("puma", {"run.duration": 4.0})
-    done = export(sc, "tsm", tmp_path / "law", precision="float")
+    done = export_law(sc, "tsm", tmp_path / "law", precision="float")
     assert "#define TD_FLOAT 1" in (done.folder / "td_config.h").read_text()
     out = make_test(done.folder)
     assert out.returncode == 0 and "PASS" in out.stdout, out.stdout + out.stderr
@@ -159,7 +159,7 @@ def test_a_replay_that_differs_fails(tmp_path):
     """The test program can fail: a golden torque moved by 1e-9 of its scale (above the
     double tolerance of 1e-12) makes make test exit non-zero, naming the sample."""
     sc = load_scenario("puma", {"run.duration": 0.5})
-    done = export(sc, "jin", tmp_path / "law")
+    done = export_law(sc, "jin", tmp_path / "law")
     path = done.folder / "golden.bin"
     rec, tol_d, tol_f = golden.read(path)
     rec = {k: v.copy() for k, v in rec.items()}
@@ -197,8 +197,8 @@ def test_an_export_is_the_same_bytes_again(tmp_path):
     dates fixed)."""
     sc = load_scenario("puma", {"run.duration": 0.2})
     for target in ("c99", "fmu") if CC else ("c99",):
-        a = export(sc, "tsm", tmp_path / f"a-{target}", target=target)
-        b = export(sc, "tsm", tmp_path / f"b-{target}", target=target)
+        a = export_law(sc, "tsm", tmp_path / f"a-{target}", target=target)
+        b = export_law(sc, "tsm", tmp_path / f"b-{target}", target=target)
         for name in a.files:
             assert (a.folder / name).read_bytes() == (b.folder / name).read_bytes(), name
 
@@ -212,7 +212,7 @@ def test_the_fmu_validates_and_cosimulates_the_golden_vectors(tmp_path, builtin,
     (--controller law.fmu), the built-in run's torques to the bit."""
     from fmpy.validation import validate_fmu
 
-    done = export(puma, "tsm", tmp_path / "fmu", target="fmu")
+    done = export_law(puma, "tsm", tmp_path / "fmu", target="fmu")
     fmu = done.folder / "tdetsm_tsm.fmu"
     assert validate_fmu(str(fmu)) == []
     with zipfile.ZipFile(fmu) as z:
@@ -249,7 +249,7 @@ def test_an_fmu_off_the_protocol_is_refused(tmp_path):
     """An FMU with an input the protocol does not have, or without one joint's torque, or
     with another joint count than the scenario's: one line naming it, exit 2, before a run."""
     sc = load_scenario("puma", {"run.duration": 0.2})
-    fmu = export(sc, "tsm", tmp_path / "fmu", target="fmu").folder / "tdetsm_tsm.fmu"
+    fmu = export_law(sc, "tsm", tmp_path / "fmu", target="fmu").folder / "tdetsm_tsm.fmu"
     odd = _fmu_with(tmp_path, fmu, ('name="q_d[2]"', 'name="u[2]"'))
     with pytest.raises(PluginSpecError, match=r"input u\[2\]: a controller FMU's inputs"):
         fmu_ports(str(odd))
@@ -318,7 +318,7 @@ def test_the_law_runs_on_an_emulated_cortex_m(tmp_path, target, precision):
     board, the golden vectors of 0.5 s of puma replay within the tolerance of the precision
     (double: 1e-12 of the scale, newlib's pow against glibc's)."""
     sc = load_scenario("puma", {"run.duration": 0.5})
-    done = export(sc, "tsm", tmp_path / target, target=target, precision=precision)
+    done = export_law(sc, "tsm", tmp_path / target, target=target, precision=precision)
     out = make_test(done.folder, timeout=600)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "PASS" in out.stdout and "ticks per step" in out.stdout
@@ -327,7 +327,7 @@ def test_the_law_runs_on_an_emulated_cortex_m(tmp_path, target, precision):
 
 def test_user_error_wording_names_the_option():
     with pytest.raises(UserInputError, match="--target"):
-        export(load_scenario("puma"), "tsm", "/nonexistent/x", target="avr")
+        export_law(load_scenario("puma"), "tsm", "/nonexistent/x", target="avr")
 
 
 def test_compiled_code_enters_the_league_as_given_where_it_fits(exported):

@@ -7,7 +7,7 @@ and tsm-lpf.  What is generated is the configuration (joint count, precision), t
 period of the scenario as constants, the API around them (csource.py), the build, and golden
 vectors from a run for replaying the law open loop (golden.py).
 
-    export(sc, "tsm", "DIR", target="c99") -> Exported
+    export_law(sc, "tsm", "DIR", target="c99") -> Exported
 
 ``tdetsm export`` is the CLI of it; docs/export.md the user's guide.
 """
@@ -21,10 +21,14 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import UserInputError
 from ..scenario.paths import printable
 from .targets import TARGETS
+
+if TYPE_CHECKING:
+    from ..scenario.scenarios import Scenario
 
 PACKAGE_C = Path(__file__).parent / "c"
 LAW_SOURCES = Path(__file__).parent.parent / "core" / "law"
@@ -88,8 +92,8 @@ def check_folder(folder: str | Path, force: bool) -> Path:
     return path
 
 
-def export(
-    sc,
+def export_law(
+    sc: Scenario | None,
     controller: str | None,
     folder: str | Path,
     *,

@@ -12,7 +12,8 @@ The API (law.h), for n = LAW_N joints and td_real = double, or float with ``--fl
                                       each period L = LAW_PERIOD s: the measured positions,
                                       the reference, the torque applied over the last period
                                       (NULL at the first sample: tau0) in; the torque out.
-                                      Returns 0, or 1 when an input or a torque is not finite.
+                                      Returns 0, or 1 when a torque is not finite (as it
+                                      is when an input is).
 """
 
 from __future__ import annotations
@@ -69,8 +70,8 @@ void law_reset(law_state* s, const td_real y0[LAW_N], const td_real tau0[LAW_N])
 
 /* Each period: the measured positions y, the reference q_d, qd_d, qdd_d, and the torque
    applied over the last period tau_prev (NULL at the first sample: tau0) in; the torque tau
-   out (N m).  Returns 0, or 1 when an input or a torque is not finite: the torque is then
-   not to be applied, and the law is to be reset before it runs again. */
+   out (N m).  Returns 0, or 1 when a torque is not finite (as it is when an input is): it
+   is then not to be applied, and the law is to be reset before it runs again. */
 int law_step(law_state* s, const td_real y[LAW_N], const td_real q_d[LAW_N],
              const td_real qd_d[LAW_N], const td_real qdd_d[LAW_N],
              const td_real tau_prev[LAW_N], td_real tau[LAW_N]);
@@ -135,20 +136,13 @@ void law_reset(law_state* s, const td_real y0[LAW_N], const td_real tau0[LAW_N])
   td_law_reset(s, y0, tau0);
 }}
 
-static int finite(const td_real* x) {{
-  int i;
-  if (!x) return 1;
-  for (i = 0; i < LAW_N; ++i)
-    if (!isfinite(x[i])) return 0;
-  return 1;
-}}
-
 int law_step(law_state* s, const td_real y[LAW_N], const td_real q_d[LAW_N],
              const td_real qd_d[LAW_N], const td_real qdd_d[LAW_N],
              const td_real tau_prev[LAW_N], td_real tau[LAW_N]) {{
+  int i, finite = 1;
   td_law_step(s, y, q_d, qd_d, qdd_d, tau_prev, tau);
-  return !(finite(y) && finite(q_d) && finite(qd_d) && finite(qdd_d) && finite(tau_prev) &&
-           finite(tau));
+  for (i = 0; i < LAW_N; ++i) finite &= isfinite(tau[i]) != 0;
+  return !finite; /* an input that is not finite makes a torque so: (13) adds every input */
 }}
 """
 

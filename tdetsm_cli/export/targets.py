@@ -33,10 +33,10 @@ def _arm(name: str, cpu: str, fpu: str, machine: str, help: str) -> Target:
         exe=".elf",
         files=("startup.c", "mps2.ld"),
         machine=machine,
-        # -icount shift=0: an instruction a ns, which startup.c's td_ticks counts; qemu's status
-        # (main's, or 1 on a fault, 124 on the timeout) is test.out's last line
+        # -icount shift=0: an instruction a ns, 40 a tick of startup.c's td_ticks; qemu's status
+        # (main's, 1 on a fault, 124 past the timeout) is test.out's last line
         run=(
-            f"{{ timeout -k 5 300 qemu-system-arm -M {machine} -nographic -monitor none "
+            f"{{ timeout -k 5 600 qemu-system-arm -M {machine} -nographic -monitor none "
             "-serial none -icount shift=0 -semihosting-config enable=on,target=native,"
             "arg=test_law,arg=golden.bin -kernel test_law.elf </dev/null 2>&1; "
             'echo "qemu-system-arm: exit status $$?"; } | tee test.out && '

@@ -562,7 +562,7 @@ def export_cmd(scenario, controller, target, out, single, run_folder, force, as_
 
     Example: tdetsm export puma --controller tsm --target c99 -o law && make -C law test
     """
-    from ..export import check_controller, check_folder, export
+    from ..export import check_controller, check_folder, export_law
     from ..scenario.scenarios import load_scenario
 
     settings = opts.pop("settings")
@@ -580,7 +580,7 @@ def export_cmd(scenario, controller, target, out, single, run_folder, force, as_
     sc = None if scenario is None else load_scenario(scenario, values, origin)
     if sc is not None and controller is None:
         controller = "tsm"
-    done = export(
+    done = export_law(
         sc,
         controller,
         out,

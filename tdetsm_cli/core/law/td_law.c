@@ -6,7 +6,11 @@
 
 #if TD_FLOAT
 #define TD_C(x) x##f
-#define td_pow powf
+/* |s|^gamma in float as exp(gamma log |s|): newlib's powf for a single-precision FPU costs
+   about 290 instructions on a Cortex-M4F, expf and logf together about 200 (benchmarks/
+   mcu.py), and float's tolerance (export/golden.py) covers the difference; gamma = 0 is 1,
+   as pow(0, 0) is. */
+#define td_pow(x, g) ((g) == 0.0f ? 1.0f : expf((g) * logf(x)))
 #define td_fabs fabsf
 #else
 #define TD_C(x) x

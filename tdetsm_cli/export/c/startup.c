@@ -2,13 +2,14 @@
    the vector table, the reset handler, which enables the FPU and enters newlib's rdimon crt0
    (_start: .bss, semihosting I/O, argv, main, exit), and the clock test_law.c reads.
 
-   The clock: the SysTick on the processor clock, 25 MHz on both boards, read in QEMU's
-   virtual time; qemu-system-arm -icount shift=0 (make test's command) makes that one
-   instruction per ns.  td_ticks() counts ns: under -icount shift=0 a tick is an executed
-   instruction, counted in steps of 40 (one SysTick count), which a mean over many calls
-   resolves to below one.  Between two td_ticks() lie the calls' own 8 instructions or so,
-   and at most 2^24 SysTick counts, 0.67 s (its wrap is undone by the modular difference).
-   No interrupt: nothing but the code measured runs in between. */
+   The clock: the SysTick on the processor clock, 25 MHz on both boards, in QEMU's virtual
+   time, which qemu-system-arm -icount shift=0 (make test's command) advances by 1 ns an
+   instruction.  A tick is then 40 executed instructions (1e9 / td_tick_rate()): test_law's
+   "ticks per step" times 40 is instructions per step, the mean resolved below a tick by the
+   steps' varying phase, the most rounded up to a tick.  They include the calls' own: those
+   of law_step and about 15 of td_ticks.  Between two td_ticks() at most 2^24 ticks, 0.67 s
+   (the counter's wrap is undone by the modular difference).  No interrupt: nothing but the
+   code measured runs in between. */
 #include <stdint.h>
 
 #define REG(address) (*(volatile uint32_t*)(address))
@@ -18,8 +19,7 @@
 #define SYST_CVR REG(0xE000E018u)
 #define CFSR REG(0xE000ED28u) /* configurable fault status */
 #define HFSR REG(0xE000ED2Cu) /* hard fault status */
-#define SYSTICK_HZ 25000000ul /* the boards' processor clock in QEMU (hw/arm/mps2.c) */
-#define NS_PER_TICK (1000000000ul / SYSTICK_HZ)
+#define SYSTICK_HZ 25e6 /* the boards' processor clock in QEMU (hw/arm/mps2.c) */
 
 extern uint32_t __stack[], __data_start__[], __data_end__[], __data_load__[]; /* mps2.ld */
 void _start(void);                                                           /* crt0 */
@@ -116,11 +116,11 @@ __attribute__((naked)) void td_fault(void) { /* the stacked frame, of msp or psp
 
 unsigned long td_ticks(void) {
   static uint32_t last;
-  static unsigned long counts;
+  static unsigned long ticks;
   const uint32_t now = SYST_CVR;
-  counts += (last - now) & 0xFFFFFFu; /* it counts down, from 2^24 - 1 to 0 */
+  ticks += (last - now) & 0xFFFFFFu; /* it counts down, from 2^24 - 1 to 0 */
   last = now;
-  return counts * NS_PER_TICK;
+  return ticks;
 }
 
-double td_tick_rate(void) { return 1e9; /* a tick is a ns: an instruction, -icount shift=0 */ }
+double td_tick_rate(void) { return SYSTICK_HZ; }
