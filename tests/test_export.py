@@ -343,3 +343,62 @@ def test_compiled_code_enters_the_league_as_given_where_it_fits(exported):
     puma_rows = [m for m in rows["puma"] if m.controller == spec]
     assert [m.gains for m in puma_rows] == ["as given"]
     assert not [m for m in rows["sim-two"] if m.controller == spec]
+
+
+@needs_cc
+def test_a_nan_measurement_is_reported_and_reset_recovers(tmp_path, exported):
+    """What happens on NaN input (docs/export.md): law_step returns 1 and the torque is NaN,
+    and stays so (the state has taken it in) until law_reset; after it, finite torques and 0."""
+    program = tmp_path / "nan.c"
+    program.write_text(
+        """#include <math.h>
+#include <stdio.h>
+#include "law.h"
+int main(void) {
+  static law_state s;
+  td_real y[LAW_N] = {0}, zero[LAW_N] = {0}, tau[LAW_N];
+  int a, b, c;
+  law_init(&s);
+  law_reset(&s, y, NULL);
+  y[0] = NAN;
+  a = law_step(&s, y, zero, zero, zero, NULL, tau);
+  printf("%d %d ", a, isnan(tau[0]) != 0);
+  y[0] = 0.0;
+  b = law_step(&s, y, zero, zero, zero, zero, tau);
+  printf("%d %d ", b, isnan(tau[0]) != 0);
+  law_reset(&s, y, NULL);
+  c = law_step(&s, y, zero, zero, zero, NULL, tau);
+  printf("%d %d\\n", c, isfinite(tau[0]) != 0);
+  return 0;
+}
+"""
+    )
+    exe = tmp_path / "nan"
+    folder = exported.folder
+    subprocess.run(
+        [
+            "cc",
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-I",
+            str(folder),
+            str(program),
+            str(folder / "law.c"),
+            str(folder / "td_law.c"),
+            "-lm",
+            "-o",
+            str(exe),
+        ],
+        check=True,
+    )
+    assert subprocess.run([str(exe)], capture_output=True, text=True).stdout.split() == [
+        "1",
+        "1",
+        "1",
+        "1",
+        "0",
+        "1",
+    ]

@@ -239,7 +239,7 @@ def fmu_ports(spec: str) -> tuple:
     """(n, {input name: value references per joint}, torque value references, GUID, model
     identifier, its DefaultExperiment's stepSize or None) of an FMU, its variables matched
     to the protocol (module docstring)."""
-    from .plugins import STEP_INPUTS
+    from .protocol import STEP_INPUTS
 
     path = Path(spec)
     if not path.is_file():
@@ -334,7 +334,7 @@ class FmuLaw:
         self._initialized, self._k = True, 0
 
     def step(self, y, q_d, qd_d, qdd_d, tau_prev):
-        from .plugins import STEP_INPUTS
+        from .protocol import STEP_INPUTS
 
         for name, values in zip(STEP_INPUTS, (y, q_d, qd_d, qdd_d, tau_prev), strict=True):
             self._set(name, values)

@@ -75,9 +75,6 @@ from . import foreign
 from .sandbox import describe
 
 ENTRY_POINT_GROUP = "tdetsm.controllers"
-# step's inputs, in the protocol's order: an exported law's golden vectors and an FMU's
-# variables are named and ordered after them (export/golden.py, control/foreign.py)
-STEP_INPUTS = ("y", "q_d", "qd_d", "qdd_d", "tau_prev")
 # logged where a controller has them (the C++ driver, Loop.drive, reads this tuple): the TDE
 # terms of Figs. 3-4, and K, an adaptive law's switching gain K(t) (asmc)
 TERMS = ("n_hat", "injection", "correction", "s", "K")

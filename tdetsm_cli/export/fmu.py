@@ -3,7 +3,7 @@ computer (compiled here with the system's C compiler), and the sources for any o
 
 The FMU's variables are the plug-in protocol's (c/fmi2.c has their numbering): inputs
 ``y[j]``, ``q_d[j]``, ``qd_d[j]``, ``qdd_d[j]``, ``tau_prev[j]`` and outputs ``tau[j]``,
-j = 1 .. n, all Real, in the order of plugins.STEP_INPUTS; ``--controller law.fmu`` reads
+j = 1 .. n, all Real, in the order of protocol.STEP_INPUTS; ``--controller law.fmu`` reads
 any FMU named so (control/foreign.py).  The FMU is reproducible: the same law gives the same
 bytes (its GUID a hash of its sources and description, its zip's dates fixed).
 """
@@ -23,7 +23,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from ..control.foreign import compiler
-from ..control.plugins import STEP_INPUTS
+from ..control.protocol import STEP_INPUTS
 from ..errors import UserInputError
 
 FMI_C = Path(__file__).parent / "c" / "fmi2.c"

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control.plugins import STEP_INPUTS
+from ..control.protocol import STEP_INPUTS
 
 MAGIC = b"TDGOLDEN"
 FIELDS = (*STEP_INPUTS, "tau")
