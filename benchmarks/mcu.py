@@ -35,11 +35,10 @@ CASES = [
     ("cortex-m7", "float"),
 ]
 SCENARIOS = ("puma", "track")
-DURATION = 1.0  # s of trajectory: the golden vectors replayed (the hold before it too)
 
 
 def measure(target: str, precision: str, scenario: str, folder: Path) -> dict:
-    sc = load_scenario(scenario, {"run.duration": DURATION})
+    sc = load_scenario(scenario)  # the whole run: its first samples are the cheapest
     done = export_law(sc, "tsm", folder, target=target, precision=precision)
     t0 = time.perf_counter()
     out = subprocess.run(["make", "-C", str(folder), "test"], capture_output=True, text=True)
@@ -54,6 +53,7 @@ def measure(target: str, precision: str, scenario: str, folder: Path) -> dict:
         "scenario": scenario,
         "joints": done.n,
         "samples": done.samples,
+        # law_step's and 22 to 27 of the clock's reading; the most rounded up to a tick
         "instructions_mean": float(m.group(1)) * per_tick,
         "instructions_most": float(m.group(2)) * per_tick,
         "passed": out.returncode == 0 and "\nPASS" in out.stdout,

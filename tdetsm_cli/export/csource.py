@@ -152,6 +152,7 @@ def makefile(header: str, target) -> str:
     (targets.py), ``make test`` replays the golden vectors on it."""
     extra = " ".join(n.replace(".c", ".o") for n in target.files if n.endswith(".c"))
     objects = "law.o td_law.o" + (f" {extra}" if extra else "")
+    scripts = "".join(f" {n}" for n in target.files if n.endswith(".ld"))  # relink on edit
     exe = f"test_law{target.exe}"
     return f"""{header}
 # make: the law and its test program; make test: the golden vectors replayed through the law
@@ -166,8 +167,8 @@ law.o: law.c law.h td_law.h td_config.h
 td_law.o: td_law.c td_law.h td_config.h
 test_law.o: test_law.c law.h td_law.h td_config.h
 
-{exe}: test_law.o {objects}
-\t$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+{exe}: test_law.o {objects}{scripts}
+\t$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(filter %.o,$^) $(LDLIBS)
 
 test: {exe}
 \t{target.run}

@@ -6,12 +6,18 @@
 
 #if TD_FLOAT
 #define TD_C(x) x##f
-/* |s|^gamma in float as exp(gamma log |s|): newlib's powf for a single-precision FPU costs
-   about 290 instructions on a Cortex-M4F, expf and logf together about 200 (benchmarks/
-   mcu.py), and float's tolerance (export/golden.py) covers the difference; gamma = 0 is 1,
-   as pow(0, 0) is. */
-#define td_pow(x, g) ((g) == 0.0f ? 1.0f : expf((g) * logf(x)))
 #define td_fabs fabsf
+/* |s|^gamma in float (x = |s| >= 0) as exp(gamma log x): newlib's powf for a single-precision
+   FPU costs about 290 instructions on a Cortex-M4F, expf and logf together about 200
+   (benchmarks/mcu.py), and float's tolerance (export/golden.py) covers the difference.  The
+   exact cases first: pow(x, 0) = 1, pow(x, 1) = x, pow(0, gamma) = 0 (and no logf(0), which
+   would set errno). */
+static float td_pow(float x, float g) {
+  if (g == 0.0f) return 1.0f;
+  if (g == 1.0f) return x;
+  if (x == 0.0f) return 0.0f;
+  return expf(g * logf(x));
+}
 #else
 #define TD_C(x) x
 #define td_pow pow

@@ -6,10 +6,10 @@
    time, which qemu-system-arm -icount shift=0 (make test's command) advances by 1 ns an
    instruction.  A tick is then 40 executed instructions (1e9 / td_tick_rate()): test_law's
    "ticks per step" times 40 is instructions per step, the mean resolved below a tick by the
-   steps' varying phase, the most rounded up to a tick.  They include the calls' own: those
-   of law_step and about 15 of td_ticks.  Between two td_ticks() at most 2^24 ticks, 0.67 s
-   (the counter's wrap is undone by the modular difference).  No interrupt: nothing but the
-   code measured runs in between. */
+   steps' varying phase, the most rounded up to a tick.  They include the calls' own, 22 to
+   27 instructions (law_step's arguments, and td_ticks' after and before its read).  Between
+   two td_ticks() at most 2^24 ticks, 0.67 s (the counter's wrap is undone by the modular
+   difference).  No interrupt: nothing but the code measured runs in between. */
 #include <stdint.h>
 
 #define REG(address) (*(volatile uint32_t*)(address))
@@ -19,10 +19,10 @@
 #define SYST_CVR REG(0xE000E018u)
 #define CFSR REG(0xE000ED28u) /* configurable fault status */
 #define HFSR REG(0xE000ED2Cu) /* hard fault status */
-#define SYSTICK_HZ 25e6 /* the boards' processor clock in QEMU (hw/arm/mps2.c) */
+#define SYSTICK_HZ 25e6       /* the boards' processor clock in QEMU (hw/arm/mps2.c) */
 
 extern uint32_t __stack[], __data_start__[], __data_end__[], __data_load__[]; /* mps2.ld */
-void _start(void);                                                           /* crt0 */
+void _start(void);                                                            /* crt0 */
 
 void Reset_Handler(void);
 void _stack_init(void);
@@ -38,12 +38,15 @@ typedef union {
 
 /* The core's exceptions; no peripheral interrupt is enabled.  Any fault ends the run. */
 __attribute__((section(".vectors"), used)) static const td_vector vectors[16] = {
-    {.stack = __stack},         {.handler = Reset_Handler}, {.handler = td_fault}, /* NMI */
-    {.handler = td_fault},      {.handler = td_fault},      {.handler = td_fault},
-    {.handler = td_fault},      {.handler = 0},             {.handler = 0},
-    {.handler = 0},             {.handler = 0},             {.handler = td_fault}, /* SVC */
-    {.handler = td_fault},      {.handler = 0},             {.handler = td_fault},
-    {.handler = td_fault}, /* SysTick: not enabled */
+    {.stack = __stack},    {.handler = Reset_Handler},
+    {.handler = td_fault}, /* NMI */
+    {.handler = td_fault}, {.handler = td_fault},
+    {.handler = td_fault}, {.handler = td_fault},
+    {.handler = 0},        {.handler = 0},
+    {.handler = 0},        {.handler = 0},
+    {.handler = td_fault}, /* SVC */
+    {.handler = td_fault}, {.handler = 0},
+    {.handler = td_fault}, {.handler = td_fault}, /* SysTick: not enabled */
 };
 
 void Reset_Handler(void) {
@@ -100,7 +103,7 @@ void td_fault_report(const uint32_t* frame) {
   }
   *p++ = '\n';
   *p = '\0';
-  semihost(0x04u, text);          /* SYS_WRITE0 */
+  semihost(0x04u, text);           /* SYS_WRITE0 */
   semihost(0x18u, (void*)0x20023); /* SYS_EXIT: ADP_Stopped_RunTimeErrorUnknown */
   for (;;) continue;
 }

@@ -29,7 +29,8 @@ int main(int argc, char** argv) {
   td_real in[5][TD_MAXJ], tau[TD_MAXJ];
   law_state law;
 #ifdef TD_TICKS
-  unsigned long ticks = 0, t0, most = 0;
+  unsigned long t0, most = 0;
+  double ticks = 0.0; /* the total: an unsigned long is 32 bits on a Cortex-M */
 #endif
   if (!f) {
     printf("test_law: cannot open %s\n", path);
@@ -68,7 +69,7 @@ int main(int argc, char** argv) {
     law_step(&law, in[0], in[1], in[2], in[3], in[4], tau);
 #ifdef TD_TICKS
     t0 = td_ticks() - t0;
-    ticks += t0;
+    ticks += (double)t0;
     if (t0 > most) most = t0;
 #endif
     for (i = 0; i < n; ++i) {
@@ -93,8 +94,7 @@ int main(int argc, char** argv) {
            TD_FLOAT ? tol_float[i] : tol_double[i]);
   printf("largest error / tolerance: %.3g (joint %d)\n", worst, worst_joint + 1);
 #ifdef TD_TICKS
-  printf("ticks per step: mean %.1f, most %lu (%.6g ticks/s)\n", (double)ticks / K, most,
-         td_tick_rate());
+  printf("ticks per step: mean %.1f, most %lu (%.6g ticks/s)\n", ticks / K, most, td_tick_rate());
 #endif
   printf("%s\n", failed ? "FAIL" : "PASS");
   return failed;
