@@ -26,10 +26,10 @@ PRECISIONS = ("double", "float")
 
 
 def literal(x: float, precision: str) -> str:
-    """A C literal of x that the compiler reads back as the same double (repr is the shortest
-    round trip), or as float32(x) in float."""
-    x = float(np.float32(x)) if precision == "float" else float(x)
-    text = repr(x)
+    """A C literal of x that the compiler reads back as the same double, or as float32(x) in
+    float: the shortest decimal that round-trips in that precision (numpy's, as Python's
+    repr is for double)."""
+    text = str(np.float32(x)) if precision == "float" else repr(float(x))
     if "e" not in text and "." not in text:
         text += ".0"
     return text + ("f" if precision == "float" else "")
