@@ -37,11 +37,12 @@ import numpy as np
 
 from ..errors import PluginSpecError
 from ..scenario.paths import printable
+from .protocol import STEP_INPUTS
 
 C_SOURCES = ("law.c", "td_law.c")
 C_HEADERS = ("law.h", "td_law.h", "td_config.h")
 SHIM = Path(__file__).parent.parent / "export" / "c" / "shim.c"
-CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared")
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared")  # the core's
 
 
 def kind(spec: str) -> str | None:
@@ -161,26 +162,30 @@ def library(folder: Path) -> Path:
         return out
     cache_dir.mkdir(mode=0o700, exist_ok=True)
     tmp = cache_dir / f".{out.name}.{os.getpid()}"
-    command = [*cc, *CFLAGS, "-I", str(folder), "-o", str(tmp)]
-    command += [str(folder / n) for n in C_SOURCES] + [str(SHIM), "-lm"]
-    where = printable(str(folder))
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, timeout=120)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise PluginSpecError(
-            f"controller {where}: cannot run the C compiler {printable(cc[0])} ($CC or cc): "
-            f"{getattr(exc, 'strerror', None) or exc}"
-        ) from None
-    if done.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        first = next((ln for ln in done.stderr.splitlines() if "error" in ln), done.stderr)
-        raise PluginSpecError(f"controller {where}: does not compile: {printable(first.strip())}")
+    sources = [folder / n for n in C_SOURCES] + [SHIM]
+    failed = compile_shared(sources, folder, tmp, CFLAGS)
+    if failed:
+        raise PluginSpecError(f"controller {printable(str(folder))}: {failed}")
     os.replace(tmp, out)
     return out
 
 
-def _doubles(n: int):
-    return np.zeros(n, dtype=np.float64)
+def compile_shared(sources: list[Path], include: Path, out: Path, flags) -> str | None:
+    """Compile ``sources`` (with ``include`` on the header path) into the shared library
+    ``out`` with the system's compiler and ``flags``; None, or what went wrong in one line
+    (the compiler's first error).  Exported laws here and the FMU's binary (export/fmu.py)."""
+    cc = compiler()
+    command = [*cc, *flags, "-I", str(include), "-o", str(out), *map(str, sources), "-lm"]
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        reason = getattr(exc, "strerror", None) or exc
+        return f"cannot run the C compiler {printable(cc[0])} ($CC or cc): {reason}"
+    if done.returncode != 0:
+        out.unlink(missing_ok=True)
+        first = next((ln for ln in done.stderr.splitlines() if "error" in ln), done.stderr)
+        return f"does not compile: {printable(first.strip())}"
+    return None
 
 
 class ExportedLaw:
@@ -201,7 +206,6 @@ class ExportedLaw:
         self._tau = np.zeros(n, dtype=self.dtype)
         self._p = [ctypes.c_void_p(row.ctypes.data) for row in self._in]
         self._tau_p = ctypes.c_void_p(self._tau.ctypes.data)
-        lib.law_init(self._state)
 
     def reset(self, y0, tau0=None):
         self._in[0] = y0
@@ -239,8 +243,6 @@ def fmu_ports(spec: str) -> tuple:
     """(n, {input name: value references per joint}, torque value references, GUID, model
     identifier, its DefaultExperiment's stepSize or None) of an FMU, its variables matched
     to the protocol (module docstring)."""
-    from .protocol import STEP_INPUTS
-
     path = Path(spec)
     if not path.is_file():
         raise PluginSpecError(f"controller {spec!r}: no file {printable(spec)}")
@@ -334,8 +336,6 @@ class FmuLaw:
         self._initialized, self._k = True, 0
 
     def step(self, y, q_d, qd_d, qdd_d, tau_prev):
-        from .protocol import STEP_INPUTS
-
         for name, values in zip(STEP_INPUTS, (y, q_d, qd_d, qdd_d, tau_prev), strict=True):
             self._set(name, values)
         self._fmu.doStep(

@@ -57,7 +57,7 @@ def exportable() -> tuple[str, ...]:
     return tuple(CONTROLLERS)
 
 
-def check_controller(spec: str) -> str:
+def check_exportable(spec: str) -> str:
     """``spec`` if it can be exported, else a UserInputError naming it and what can."""
     from ..control import registry
     from ..control.plugins import is_builtin
@@ -122,7 +122,7 @@ def export_law(
 
     if precision not in csource.PRECISIONS:
         raise UserInputError(f"precision {precision!r}: one of {', '.join(csource.PRECISIONS)}")
-    check_controller(controller)
+    check_exportable(controller)
     out = check_folder(folder, force)
     fields = _fields(sc, controller)
     why = golden.float_unbounded(fields) if precision == "float" else None

@@ -14,7 +14,6 @@ import hashlib
 import io
 import platform
 import shutil
-import subprocess
 import sys
 import tempfile
 import uuid
@@ -22,7 +21,7 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from ..control.foreign import compiler
+from ..control.foreign import CFLAGS, compile_shared, compiler
 from ..control.protocol import STEP_INPUTS
 from ..errors import UserInputError
 
@@ -143,22 +142,14 @@ def _info(name: str, mode: int = 0o644) -> zipfile.ZipInfo:
 
 
 def _compile(sources: dict, ident: str) -> bytes:
-    """The FMU's shared library for this computer, from ``sources``."""
-    cc = compiler()
+    """The FMU's shared library for this computer, from ``sources``, with the core's flags
+    and every warning an error."""
     with tempfile.TemporaryDirectory(prefix="tdetsm-fmu-") as tmp:
         for name, data in sources.items():
             Path(tmp, name).write_bytes(data)
         so = Path(tmp, f"{ident}.so")
-        command = [*cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2"]
-        command += ["-ffp-contract=off", "-fPIC", "-shared", "-o", str(so)]
-        command += [str(Path(tmp, s)) for s in SOURCES] + ["-lm"]
-        try:
-            done = subprocess.run(command, capture_output=True, text=True, timeout=120)
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            raise UserInputError(
-                f"--target fmu: cannot run the C compiler {cc[0]} ($CC or cc) to build the "
-                f"FMU's binary: {getattr(exc, 'strerror', None) or exc}"
-            ) from None
-        if done.returncode != 0:
-            raise UserInputError(f"--target fmu: the FMU does not compile: {done.stderr.strip()}")
+        strict = ("-Wall", "-Wextra", "-Werror", "-pedantic", *CFLAGS)
+        failed = compile_shared([Path(tmp, s) for s in SOURCES], Path(tmp), so, strict)
+        if failed:
+            raise UserInputError(f"--target fmu: the FMU's binary: {failed}")
         return so.read_bytes()

@@ -69,7 +69,7 @@ def tolerances(fields: dict, y: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray
     y_max = np.max(np.abs(y), axis=0)
     eps = FLOAT_EPS
     differences = 2.0 * m_bar * eps * y_max * (4.0 / L**2 + 2.0 * k_d / L + k_p)
-    ds = eps * y_max * (2.0 / L + k_d + k_p * np.max(np.abs(y), axis=0).clip(min=1.0))
+    ds = eps * y_max * (2.0 / L + k_d + k_p * y_max.clip(min=1.0))
     switching = np.where(gamma < 1.0, 2.0 * beta * m_bar * ds**gamma, 0.0)
     return double, differences + switching + 4.0 * eps * scale
 

@@ -562,7 +562,7 @@ def export_cmd(scenario, controller, target, out, single, run_folder, force, as_
 
     Example: tdetsm export puma --controller tsm --target c99 -o law && make -C law test
     """
-    from ..export import check_controller, check_folder, export_law
+    from ..export import check_exportable, check_folder, export_law
     from ..scenario.scenarios import load_scenario
 
     settings = opts.pop("settings")
@@ -575,7 +575,7 @@ def export_cmd(scenario, controller, target, out, single, run_folder, force, as_
     if run_folder is None and scenario is None:
         raise UserInputError("SCENARIO: missing: give a scenario, or --from a saved run")
     if controller is not None:
-        check_controller(controller)
+        check_exportable(controller)
     check_folder(out, force)  # before a run is made
     sc = None if scenario is None else load_scenario(scenario, values, origin)
     if sc is not None and controller is None:
